@@ -1,0 +1,472 @@
+//! Building a shader pack from a material library: load and check every material and include
+//! ([`load_library`]), count permutations and check budgets before enumerating anything
+//! ([`plan`]), generate the GLSL of every stage, compile the distinct sources in parallel
+//! through the cache ([`compile`]), and assemble the pack ([`assemble`]). Any error stops the
+//! build before the pack is written; an existing pack is left as it was.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cache::{cache_key, Cache};
+use crate::codegen::{generate, GeneratedStage};
+use crate::compile::{compile_glsl, COMPILER_ID};
+use crate::diagnostic::{Diagnostic, Diagnostics, SourceFile};
+use crate::includes::IncludeLibrary;
+use crate::key::PermutationKey;
+use crate::layout::{reflect, Reflection};
+use crate::material::Material;
+use crate::pack::{AxisEntry, Manifest, MaterialEntry, Pack, PackStats, PermutationEntry, StageEntry, FORMAT_VERSION};
+use crate::parse::parse_material;
+use crate::permutation::{check_budget, count, enumerate, Permutation, PermutationCount};
+
+/// Default budget of a whole pack.
+pub const DEFAULT_PACK_BUDGET: u64 = 1000;
+
+/// A material library on disk: a folder of materials and a folder of includes, each with the
+/// name it is shown under in messages.
+#[derive(Debug, Clone)]
+pub struct LibraryPaths {
+    pub materials: PathBuf,
+    pub materials_prefix: String,
+    pub includes: PathBuf,
+    pub includes_prefix: String,
+}
+
+impl LibraryPaths {
+    /// The repository layout: `materials/` and `includes/` under `root`.
+    pub fn in_repository(root: &Path) -> Self {
+        Self::new(root.join("materials"), "materials", root.join("includes"), "includes")
+    }
+
+    pub fn new(materials: PathBuf, materials_prefix: &str, includes: PathBuf, includes_prefix: &str) -> Self {
+        Self {
+            materials,
+            materials_prefix: materials_prefix.trim_end_matches('/').to_string(),
+            includes,
+            includes_prefix: includes_prefix.trim_end_matches('/').to_string(),
+        }
+    }
+}
+
+/// A loaded, validated library.
+#[derive(Debug, Clone)]
+pub struct Library {
+    pub includes: IncludeLibrary,
+    pub materials: Vec<Material>,
+}
+
+/// Read one source file, or a diagnostic naming it.
+pub fn read_source(path: &Path, name: &str) -> Result<Arc<SourceFile>, Diagnostic> {
+    let bytes = fs::read(path).map_err(|e| Diagnostic::in_file(name, path, format!("cannot read file: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+        let file = Arc::new(SourceFile::new(name, path, text));
+        Diagnostic::at(&file, offset..offset + 1, "the file is not UTF-8 text")
+            .with_hint("material files are TOML, which is UTF-8; is this a binary file?")
+    })?;
+    if text.contains('\0') {
+        let offset = text.find('\0').unwrap_or(0);
+        let file = Arc::new(SourceFile::new(name, path, text));
+        return Err(Diagnostic::at(&file, offset..offset + 1, "the file contains a NUL byte")
+            .with_hint("material files are TOML text; is this a binary file?"));
+    }
+    Ok(Arc::new(SourceFile::new(name, path, text)))
+}
+
+/// The material files of a folder, sorted, with their display names.
+pub fn material_files(paths: &LibraryPaths) -> Result<Vec<(PathBuf, String)>, Diagnostic> {
+    let mut out = Vec::new();
+    fn walk(dir: &Path, rel: &str, out: &mut Vec<(PathBuf, String)>) -> std::io::Result<()> {
+        for entry in fs::read_dir(dir)? {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let rel_name = if rel.is_empty() { name.clone() } else { format!("{rel}/{name}") };
+            if entry.file_type()?.is_dir() {
+                walk(&entry.path(), &rel_name, out)?;
+            } else if name.ends_with(".toml") {
+                out.push((entry.path(), rel_name));
+            }
+        }
+        Ok(())
+    }
+    walk(&paths.materials, "", &mut out).map_err(|e| {
+        Diagnostic::in_file(&paths.materials_prefix, &paths.materials, format!("cannot read the materials folder: {e}"))
+    })?;
+    out.sort_by(|a, b| a.1.cmp(&b.1));
+    Ok(out.into_iter().map(|(p, rel)| (p, format!("{}/{rel}", paths.materials_prefix))).collect())
+}
+
+/// Load the include library and parse the given material files against it.
+pub fn load_files(includes: IncludeLibrary, files: &[(PathBuf, String)]) -> Result<Library, Diagnostics> {
+    let modules = includes.module_names();
+    let results: Vec<Result<Material, Diagnostics>> = files
+        .par_iter()
+        .map(|(path, name)| {
+            let file = read_source(path, name)?;
+            parse_material(file, &modules)
+        })
+        .collect();
+    let mut diags = Diagnostics::default();
+    let mut materials: Vec<Material> = Vec::new();
+    for r in results {
+        match r {
+            Ok(m) => {
+                if let Some(prev) = materials.iter().find(|p| p.name == m.name) {
+                    diags.push(
+                        Diagnostic::at(&m.file, 0..0, format!("material `{}` is also defined in {}", m.name, prev.file.name))
+                            .with_hint("material names are unique in a library; set `name` in [material] or rename the file"),
+                    );
+                } else {
+                    materials.push(m);
+                }
+            }
+            Err(d) => diags.extend(d),
+        }
+    }
+    if diags.is_empty() {
+        Ok(Library { includes, materials })
+    } else {
+        Err(diags)
+    }
+}
+
+/// Load the whole library.
+pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
+    let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
+    let files = material_files(paths)?;
+    if files.is_empty() {
+        return Err(Diagnostic::in_file(&paths.materials_prefix, &paths.materials, "no material files (*.toml) found").into());
+    }
+    load_files(includes, &files)
+}
+
+/// The arithmetic of a library, before enumeration.
+#[derive(Debug, Clone, Serialize)]
+pub struct LibraryCount {
+    pub total: u64,
+    pub materials: Vec<(String, PermutationCount)>,
+}
+
+/// Count every material's permutations and check the material and pack budgets.
+pub fn count_library(library: &Library, pack_budget: u64) -> Result<LibraryCount, Diagnostics> {
+    let mut diags = Diagnostics::default();
+    let mut materials = Vec::new();
+    for m in &library.materials {
+        match count(m) {
+            Ok(c) => {
+                if let Err(d) = check_budget(m, &c) {
+                    diags.push(*d);
+                }
+                materials.push((m.name.clone(), c));
+            }
+            Err(d) => diags.push(*d),
+        }
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let total = materials.iter().map(|(_, c)| c.total).sum();
+    if total > pack_budget {
+        let mut biggest: Vec<&(String, PermutationCount)> = materials.iter().collect();
+        biggest.sort_by(|a, b| b.1.total.cmp(&a.1.total).then(a.0.cmp(&b.0)));
+        let top: Vec<String> = biggest.iter().take(4).map(|(n, c)| format!("{n} {}", c.total)).collect();
+        return Err(Diagnostic::plain(format!("the pack expands to {total} permutations, over its budget of {pack_budget}"))
+            .with_hint(format!("largest materials: {}; raise the budget with --pack-budget or trim axes", top.join(", ")))
+            .into());
+    }
+    Ok(LibraryCount { total, materials })
+}
+
+/// One permutation with its generated stages.
+#[derive(Debug, Clone)]
+pub struct PlannedPermutation {
+    pub material: usize,
+    pub permutation: Permutation,
+    pub key: PermutationKey,
+    pub stages: Vec<GeneratedStage>,
+}
+
+/// Everything a build will compile, generated but not yet compiled.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub library: Library,
+    pub count: LibraryCount,
+    pub permutations: Vec<PlannedPermutation>,
+}
+
+/// Count, check budgets, enumerate and generate.
+pub fn plan(library: Library, pack_budget: u64) -> Result<Plan, Diagnostics> {
+    let count = count_library(&library, pack_budget)?;
+    let jobs: Vec<(usize, Permutation)> = library
+        .materials
+        .iter()
+        .enumerate()
+        .flat_map(|(i, m)| enumerate(m).into_iter().map(move |p| (i, p)))
+        .collect();
+    let permutations = jobs
+        .into_par_iter()
+        .map(|(i, p)| {
+            let m = &library.materials[i];
+            PlannedPermutation { material: i, key: p.key(m), stages: generate(m, &p, &library.includes), permutation: p }
+        })
+        .collect();
+    Ok(Plan { library, count, permutations })
+}
+
+/// Counters of one compile.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct CompileStats {
+    pub stage_sources: usize,
+    pub unique_sources: usize,
+    pub compiled: usize,
+    pub cache_hits: usize,
+}
+
+/// Compiled SPIR-V by source hash.
+#[derive(Debug, Clone)]
+pub struct Compiled {
+    pub modules: HashMap<blake3::Hash, Vec<u32>>,
+    pub stats: CompileStats,
+}
+
+/// Compile the plan's distinct sources on `jobs` threads through the cache. `progress` is told
+/// `(done, total)` as sources finish.
+pub fn compile(plan: &Plan, cache: Option<&Cache>, jobs: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Compiled, Diagnostics> {
+    let mut unique: BTreeMap<[u8; 32], (&GeneratedStage, usize)> = BTreeMap::new();
+    let mut stage_sources = 0;
+    for p in &plan.permutations {
+        for s in &p.stages {
+            stage_sources += 1;
+            let key = cache_key(s.stage, &s.source, &s.includes, &plan.library.includes);
+            unique.entry(*key.as_bytes()).or_insert((s, p.material));
+        }
+    }
+    let total = unique.len();
+    let done = AtomicUsize::new(0);
+    let hits = AtomicUsize::new(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| Diagnostics::from(Diagnostic::plain(format!("cannot start {jobs} compile threads: {e}"))))?;
+    let work: Vec<([u8; 32], &GeneratedStage, usize)> = unique.iter().map(|(k, (s, m))| (*k, *s, *m)).collect();
+    let results: Vec<([u8; 32], Result<Vec<u32>, Diagnostics>)> = pool.install(|| {
+        work.par_iter()
+            .map(|(key_bytes, stage, material)| {
+                let key = blake3::Hash::from_bytes(*key_bytes);
+                let result = match cache.and_then(|c| c.get(&key)) {
+                    Some(words) => {
+                        hits.fetch_add(1, Ordering::Relaxed);
+                        Ok(words)
+                    }
+                    None => {
+                        let file = plan.library.materials[*material].file.clone();
+                        let r = compile_glsl(&stage.source, stage.stage, &plan.library.includes, &[file]);
+                        if let (Ok(words), Some(c)) = (&r, cache) {
+                            let _ = c.put(&key, words);
+                        }
+                        r
+                    }
+                };
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                (*key_bytes, result)
+            })
+            .collect()
+    });
+    let mut diags = Diagnostics::default();
+    let mut seen = std::collections::HashSet::new();
+    let mut modules = HashMap::new();
+    for (key, r) in results {
+        match r {
+            Ok(words) => {
+                modules.insert(blake3::Hash::from_bytes(key), words);
+            }
+            Err(d) => {
+                // One mistake in a code block fails every permutation that includes it: say it once.
+                for d in d.0 {
+                    if seen.insert(d.render()) {
+                        diags.push(d);
+                    }
+                }
+            }
+        }
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let cache_hits = hits.load(Ordering::Relaxed);
+    Ok(Compiled {
+        modules,
+        stats: CompileStats { stage_sources, unique_sources: total, compiled: total - cache_hits, cache_hits },
+    })
+}
+
+/// Assemble the pack: deduplicate SPIR-V, sort the manifest, record reflection and counts.
+pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
+    let lib = &plan.library;
+    let materials: Vec<MaterialEntry> = lib
+        .materials
+        .iter()
+        .zip(&plan.count.materials)
+        .map(|(m, (_, c))| MaterialEntry {
+            name: m.name.clone(),
+            file: m.file.name.clone(),
+            domain: m.domain.name().into(),
+            blend: format!("{:?}", m.blend).to_ascii_lowercase(),
+            passes: m.passes.iter().map(|p| p.name().into()).collect(),
+            axes: m
+                .axes
+                .iter()
+                .map(|a| AxisEntry { name: a.name.clone(), values: a.values.iter().map(|v| v.as_text()).collect() })
+                .collect(),
+            permutations: c.total,
+            per_pass: c.per_pass.clone(),
+            excluded: c.excluded,
+        })
+        .collect();
+
+    // Blobs by SPIR-V content, in first-use order of the sorted permutations.
+    let mut order: Vec<&PlannedPermutation> = plan.permutations.iter().collect();
+    order.sort_by(|a, b| {
+        let (ma, mb) = (&lib.materials[a.material].name, &lib.materials[b.material].name);
+        ma.cmp(mb).then(a.permutation.pass.cmp(&b.permutation.pass)).then(a.key.cmp(&b.key))
+    });
+    let mut blob_index: HashMap<[u8; 32], u32> = HashMap::new();
+    let mut modules: Vec<Vec<u32>> = Vec::new();
+    let mut module_hashes: Vec<[u8; 32]> = Vec::new();
+    let mut layouts: Vec<Reflection> = Vec::new();
+    let mut layout_index: HashMap<(usize, crate::material::Pass), u32> = HashMap::new();
+    let mut stats = PackStats::default();
+    let mut sources = std::collections::HashSet::new();
+    let mut entries = Vec::with_capacity(order.len());
+    for p in order {
+        let m = &lib.materials[p.material];
+        let layout = *layout_index.entry((p.material, p.permutation.pass)).or_insert_with(|| {
+            let r = reflect(m, p.permutation.pass);
+            match layouts.iter().position(|l| *l == r) {
+                Some(i) => i as u32,
+                None => {
+                    layouts.push(r);
+                    (layouts.len() - 1) as u32
+                }
+            }
+        });
+        let mut stages = Vec::new();
+        for s in &p.stages {
+            let key = cache_key(s.stage, &s.source, &s.includes, &lib.includes);
+            let words = &compiled.modules[&key];
+            let source_hash = blake3::hash(s.source.as_bytes());
+            sources.insert(*source_hash.as_bytes());
+            let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+            let module_hash = *blake3::hash(&bytes).as_bytes();
+            stats.stage_modules += 1;
+            stats.spirv_bytes_before_dedup += bytes.len() as u64;
+            let index = *blob_index.entry(module_hash).or_insert_with(|| {
+                modules.push(words.clone());
+                module_hashes.push(module_hash);
+                stats.spirv_bytes += bytes.len() as u64;
+                (modules.len() - 1) as u32
+            });
+            stages.push(StageEntry { stage: s.stage, source: source_hash.to_hex().to_string(), module: index });
+        }
+        stats.stage_sources += p.stages.len() as u64;
+        entries.push(PermutationEntry {
+            key: p.key,
+            material: m.name.clone(),
+            pass: p.permutation.pass.name().into(),
+            axes: m.axes.iter().map(|a| a.name.clone()).zip(p.permutation.value_texts(m)).collect(),
+            stages,
+            layout,
+        });
+    }
+    stats.unique_sources = sources.len() as u64;
+    stats.unique_modules = modules.len() as u64;
+    Pack {
+        manifest: Manifest {
+            format_version: FORMAT_VERSION,
+            generator: concat!("downpour-dsl ", env!("CARGO_PKG_VERSION")).into(),
+            compiler: COMPILER_ID.into(),
+            materials,
+            permutations: entries,
+            layouts,
+            stats,
+        },
+        modules,
+        module_hashes,
+    }
+}
+
+/// What a build did.
+#[derive(Debug, Clone, Serialize)]
+pub struct BuildReport {
+    pub materials: usize,
+    pub permutations: usize,
+    pub compile: CompileStats,
+    pub unique_modules: u64,
+    pub bytes: u64,
+    /// False when the pack on disk already had these exact bytes.
+    pub written: bool,
+}
+
+/// Options of [`build_pack`].
+pub struct BuildOptions<'a> {
+    pub out: PathBuf,
+    pub cache: Option<PathBuf>,
+    pub jobs: usize,
+    pub pack_budget: u64,
+    pub progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+/// The whole build: load, plan, compile, write. Nothing is written unless every step succeeds.
+pub fn build_pack(paths: &LibraryPaths, options: &BuildOptions) -> Result<BuildReport, Diagnostics> {
+    let library = load_library(paths)?;
+    build_library(library, options)
+}
+
+/// Plan, compile and write a loaded library.
+pub fn build_library(library: Library, options: &BuildOptions) -> Result<BuildReport, Diagnostics> {
+    let plan = plan(library, options.pack_budget)?;
+    let cache = options.cache.as_ref().map(Cache::new);
+    let compiled = compile(&plan, cache.as_ref(), options.jobs, options.progress)?;
+    let pack = assemble(&plan, &compiled);
+    let bytes = pack.to_bytes();
+    let unchanged = fs::read(&options.out).is_ok_and(|old| old == bytes);
+    if !unchanged {
+        crate::pack::write_atomic(&options.out, &bytes).map_err(|e| {
+            Diagnostics::from(Diagnostic::plain(format!("cannot write pack {}: {e}", options.out.display())))
+        })?;
+    }
+    Ok(BuildReport {
+        materials: plan.library.materials.len(),
+        permutations: plan.permutations.len(),
+        compile: compiled.stats,
+        unique_modules: pack.manifest.stats.unique_modules,
+        bytes: bytes.len() as u64,
+        written: !unchanged,
+    })
+}
+
+/// The generated sources of a plan, as `(relative path, text)`: `material/key.pass.stage`.
+pub fn snapshot_files(plan: &Plan) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = plan
+        .permutations
+        .iter()
+        .flat_map(|p| {
+            let m = &plan.library.materials[p.material];
+            let slug = p.permutation.value_texts(m).join("-");
+            let slug = if slug.is_empty() { "default".to_string() } else { slug };
+            p.stages.iter().map(move |s: &GeneratedStage| {
+                (format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension()), s.source.clone())
+            })
+        })
+        .collect();
+    out.sort();
+    out
+}
+

@@ -1,0 +1,256 @@
+//! The shader pack: one file holding every compiled permutation of a build.
+//!
+//! ```text
+//! offset  size  field
+//! 0       8     magic "DPOURPAK"
+//! 8       4     format version (u32 LE), currently 1
+//! 12      4     blob count (u32 LE)
+//! 16      8     manifest length in bytes (u64 LE)
+//! 24      8     blob area length in bytes (u64 LE)
+//! 32      n     manifest: UTF-8 JSON (see [`Manifest`])
+//! ...     48·k  blob table: BLAKE3 hash (32), offset in blob area (u64 LE), length (u64 LE)
+//! ...     m     blob area: SPIR-V modules, each 4-byte aligned, each stored once
+//! end-32  32    BLAKE3 of every byte before it
+//! ```
+//!
+//! The writer produces the same bytes for the same input (sorted manifest, no timestamps) and
+//! writes atomically: a temporary file in the same folder, then a rename. The reader checks the
+//! magic, the version, every length and the checksum before it trusts anything.
+
+use std::fs;
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::key::PermutationKey;
+use crate::layout::Reflection;
+use crate::material::Stage;
+
+pub const MAGIC: &[u8; 8] = b"DPOURPAK";
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER_LEN: usize = 32;
+const BLOB_ENTRY_LEN: usize = 48;
+const CHECKSUM_LEN: usize = 32;
+
+/// Per-axis arithmetic of a material, as recorded in the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AxisEntry {
+    pub name: String,
+    pub values: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaterialEntry {
+    pub name: String,
+    pub file: String,
+    pub domain: String,
+    pub blend: String,
+    pub passes: Vec<String>,
+    pub axes: Vec<AxisEntry>,
+    pub permutations: u64,
+    /// Permutations per pass.
+    pub per_pass: Vec<(String, u64)>,
+    pub excluded: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageEntry {
+    pub stage: Stage,
+    /// BLAKE3 of the generated GLSL.
+    pub source: String,
+    /// Index into the blob table.
+    pub module: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PermutationEntry {
+    pub key: PermutationKey,
+    pub material: String,
+    pub pass: String,
+    /// `(axis, value)` in the material's axis order.
+    pub axes: Vec<(String, String)>,
+    pub stages: Vec<StageEntry>,
+    /// Index into [`Manifest::layouts`]: the reflection of this permutation.
+    pub layout: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PackStats {
+    pub stage_sources: u64,
+    pub unique_sources: u64,
+    pub stage_modules: u64,
+    pub unique_modules: u64,
+    pub spirv_bytes: u64,
+    pub spirv_bytes_before_dedup: u64,
+}
+
+impl PackStats {
+    /// Stage modules referenced per module stored: 1.0 means nothing was shared.
+    pub fn dedup_ratio(&self) -> f64 {
+        if self.unique_modules == 0 {
+            1.0
+        } else {
+            self.stage_modules as f64 / self.unique_modules as f64
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format_version: u32,
+    pub generator: String,
+    pub compiler: String,
+    pub materials: Vec<MaterialEntry>,
+    /// Sorted by material, then pass, then key.
+    pub permutations: Vec<PermutationEntry>,
+    /// Distinct reflections; permutations refer to them by index.
+    pub layouts: Vec<Reflection>,
+    pub stats: PackStats,
+}
+
+/// A pack in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pack {
+    pub manifest: Manifest,
+    /// SPIR-V modules, indexed by the blob table.
+    pub modules: Vec<Vec<u32>>,
+    pub module_hashes: Vec<[u8; 32]>,
+}
+
+#[derive(Debug, Error)]
+pub enum PackError {
+    #[error("cannot read pack {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path} is not a downpour shader pack (bad magic bytes)")]
+    BadMagic { path: String },
+    #[error("{path} is a shader pack of format version {found}; this build reads version {expected}. Rebuild it with `downpour build`")]
+    Version { path: String, found: u32, expected: u32 },
+    #[error("{path} is truncated: {what}")]
+    Truncated { path: String, what: String },
+    #[error("{path} is corrupt: its checksum does not match its contents")]
+    Checksum { path: String },
+    #[error("{path} is corrupt: {what}")]
+    Corrupt { path: String, what: String },
+}
+
+impl Pack {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let manifest = serde_json::to_vec(&self.manifest).expect("the manifest is plain data");
+        let mut table = Vec::with_capacity(self.modules.len() * BLOB_ENTRY_LEN);
+        let mut blobs: Vec<u8> = Vec::new();
+        for (words, hash) in self.modules.iter().zip(&self.module_hashes) {
+            let offset = blobs.len() as u64;
+            for w in words {
+                blobs.extend_from_slice(&w.to_le_bytes());
+            }
+            table.extend_from_slice(hash);
+            table.extend_from_slice(&offset.to_le_bytes());
+            table.extend_from_slice(&((words.len() * 4) as u64).to_le_bytes());
+        }
+        let mut out = Vec::with_capacity(HEADER_LEN + manifest.len() + table.len() + blobs.len() + CHECKSUM_LEN);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(self.modules.len() as u32).to_le_bytes());
+        out.extend_from_slice(&(manifest.len() as u64).to_le_bytes());
+        out.extend_from_slice(&(blobs.len() as u64).to_le_bytes());
+        out.extend_from_slice(&manifest);
+        out.extend_from_slice(&table);
+        out.extend_from_slice(&blobs);
+        let checksum = blake3::hash(&out);
+        out.extend_from_slice(checksum.as_bytes());
+        out
+    }
+
+    pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Pack, PackError> {
+        let truncated = |what: &str| PackError::Truncated { path: path.into(), what: what.into() };
+        let corrupt = |what: String| PackError::Corrupt { path: path.into(), what };
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(PackError::BadMagic { path: path.into() });
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(truncated("the header is incomplete"));
+        }
+        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(PackError::Version { path: path.into(), found: version, expected: FORMAT_VERSION });
+        }
+        let count = u32_at(12) as usize;
+        let manifest_len = usize::try_from(u64_at(16)).map_err(|_| corrupt("manifest length overflows".into()))?;
+        let blobs_len = usize::try_from(u64_at(24)).map_err(|_| corrupt("blob area length overflows".into()))?;
+        let expected = HEADER_LEN
+            .checked_add(manifest_len)
+            .and_then(|n| n.checked_add(count.checked_mul(BLOB_ENTRY_LEN)?))
+            .and_then(|n| n.checked_add(blobs_len))
+            .and_then(|n| n.checked_add(CHECKSUM_LEN))
+            .ok_or_else(|| corrupt("section lengths overflow".into()))?;
+        if bytes.len() < expected {
+            return Err(truncated(&format!("{} bytes, the header announces {expected}", bytes.len())));
+        }
+        if bytes.len() > expected {
+            return Err(corrupt(format!("{} trailing bytes after the checksum", bytes.len() - expected)));
+        }
+        let body = &bytes[..expected - CHECKSUM_LEN];
+        if blake3::hash(body).as_bytes() != &bytes[expected - CHECKSUM_LEN..] {
+            return Err(PackError::Checksum { path: path.into() });
+        }
+        let manifest: Manifest = serde_json::from_slice(&bytes[HEADER_LEN..HEADER_LEN + manifest_len])
+            .map_err(|e| corrupt(format!("manifest: {e}")))?;
+        let table_start = HEADER_LEN + manifest_len;
+        let blob_start = table_start + count * BLOB_ENTRY_LEN;
+        let mut modules = Vec::with_capacity(count);
+        let mut module_hashes = Vec::with_capacity(count);
+        for i in 0..count {
+            let e = table_start + i * BLOB_ENTRY_LEN;
+            let hash: [u8; 32] = bytes[e..e + 32].try_into().expect("32 bytes");
+            let offset = u64_at(e + 32) as usize;
+            let len = u64_at(e + 40) as usize;
+            if offset.checked_add(len).is_none_or(|end| end > blobs_len) || len % 4 != 0 {
+                return Err(corrupt(format!("module {i} lies outside the blob area")));
+            }
+            let data = &bytes[blob_start + offset..blob_start + offset + len];
+            let words: Vec<u32> = data.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+            modules.push(words);
+            module_hashes.push(hash);
+        }
+        for p in &manifest.permutations {
+            if p.layout as usize >= manifest.layouts.len() || p.stages.iter().any(|s| s.module as usize >= count) {
+                return Err(corrupt(format!("permutation {} refers to a missing module or layout", p.key)));
+            }
+        }
+        Ok(Pack { manifest, modules, module_hashes })
+    }
+
+    pub fn read(path: &Path) -> Result<Pack, PackError> {
+        let shown = path.display().to_string();
+        let bytes = fs::read(path).map_err(|source| PackError::Io { path: shown.clone(), source })?;
+        Pack::from_bytes(&bytes, &shown)
+    }
+
+    /// The permutation with a key.
+    pub fn permutation(&self, key: PermutationKey) -> Option<&PermutationEntry> {
+        self.manifest.permutations.iter().find(|p| p.key == key)
+    }
+}
+
+/// Write `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over
+/// it. An interrupted write leaves the old file (or none), never a partial one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    fs::create_dir_all(dir)?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "pack".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,257 @@
+//! The `downpour` command line: a thin layer that parses arguments and calls the crates.
+//! Exit codes: 0 success, 1 user error (bad input, with diagnostics on stderr), 2 internal error.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use downpour_dsl::build::{self, BuildOptions, LibraryPaths, DEFAULT_PACK_BUDGET};
+use downpour_dsl::includes::IncludeLibrary;
+use downpour_dsl::pack::Pack;
+use downpour_dsl::Diagnostics;
+
+#[derive(Parser)]
+#[command(name = "downpour", version, about = "Material compiler and headless renderer for real-time rain effects")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Clone)]
+struct LibraryArgs {
+    /// Folder of material files.
+    #[arg(long, default_value = "materials")]
+    materials: PathBuf,
+    /// Folder of the GLSL include library.
+    #[arg(long, default_value = "includes")]
+    includes: PathBuf,
+}
+
+impl LibraryArgs {
+    fn paths(&self) -> LibraryPaths {
+        LibraryPaths::new(self.materials.clone(), &display(&self.materials), self.includes.clone(), &display(&self.includes))
+    }
+}
+
+fn display(p: &Path) -> String {
+    p.to_string_lossy().trim_end_matches('/').to_string()
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compile the material library into a shader pack.
+    Build {
+        #[command(flatten)]
+        library: LibraryArgs,
+        /// Where to write the pack.
+        #[arg(long, default_value = "target/downpour/library.pack")]
+        out: PathBuf,
+        /// Compile threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Cache folder for compiled SPIR-V.
+        #[arg(long, default_value = "target/downpour/cache")]
+        cache: PathBuf,
+        /// Compile everything, reading and writing no cache.
+        #[arg(long)]
+        no_cache: bool,
+        /// Largest number of permutations the pack may hold.
+        #[arg(long, default_value_t = DEFAULT_PACK_BUDGET)]
+        pack_budget: u64,
+        /// Print the build report as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate material files without compiling them.
+    Check {
+        /// Material files to check (default: every file in --materials).
+        files: Vec<PathBuf>,
+        #[command(flatten)]
+        library: LibraryArgs,
+    },
+    /// Describe a shader pack.
+    Inspect {
+        pack: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the generated GLSL of every permutation, for review.
+    Snapshot {
+        #[command(flatten)]
+        library: LibraryArgs,
+        /// Output folder; its previous contents are replaced.
+        #[arg(long, default_value = "tests/snapshots/glsl")]
+        out: PathBuf,
+    },
+}
+
+enum Failure {
+    User(Diagnostics),
+    Internal(anyhow::Error),
+}
+
+impl From<Diagnostics> for Failure {
+    fn from(d: Diagnostics) -> Self {
+        Failure::User(d)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::User(d)) => {
+            eprint!("{}", d.render());
+            let n = d.len();
+            eprintln!("error: {n} problem{} found; nothing was written", if n == 1 { "" } else { "s" });
+            ExitCode::from(1)
+        }
+        Err(Failure::Internal(e)) => {
+            eprintln!("internal error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Build { library, out, jobs, cache, no_cache, pack_budget, json } => {
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+            let bar = std::io::stderr().is_terminal().then(|| {
+                let bar = indicatif::ProgressBar::new(0);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template("{spinner} compiling {pos}/{len} shaders {wide_bar} {elapsed}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                bar
+            });
+            let progress = |done: usize, total: usize| {
+                if let Some(b) = &bar {
+                    b.set_length(total as u64);
+                    b.set_position(done as u64);
+                }
+            };
+            let started = std::time::Instant::now();
+            let options = BuildOptions {
+                out: out.clone(),
+                cache: (!no_cache).then_some(cache),
+                jobs,
+                pack_budget,
+                progress: &progress,
+            };
+            let report = build::build_pack(&library.paths(), &options);
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            let report = report?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report).map_err(|e| Failure::Internal(e.into()))?);
+            } else {
+                eprintln!(
+                    "built {} permutations of {} materials in {:.2} s: {} shader sources ({} distinct), {} compiled, {} from cache, {} unique SPIR-V modules, {} bytes{}",
+                    report.permutations,
+                    report.materials,
+                    started.elapsed().as_secs_f64(),
+                    report.compile.stage_sources,
+                    report.compile.unique_sources,
+                    report.compile.compiled,
+                    report.compile.cache_hits,
+                    report.unique_modules,
+                    report.bytes,
+                    if report.written { format!(" → {}", out.display()) } else { format!("; {} unchanged", out.display()) }
+                );
+            }
+            Ok(())
+        }
+        Command::Check { files, library } => {
+            let paths = library.paths();
+            let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
+            let files: Vec<(PathBuf, String)> = if files.is_empty() {
+                build::material_files(&paths).map_err(Diagnostics::from)?
+            } else {
+                files.iter().map(|f| (f.clone(), display(f))).collect()
+            };
+            let lib = build::load_files(includes, &files)?;
+            let counts = build::count_library(&lib, u64::MAX)?;
+            for (name, c) in &counts.materials {
+                let axes: Vec<String> = c.per_axis.iter().map(|(a, k)| format!("{a} ×{k}")).collect();
+                println!("{name}: {} permutations ({} passes{}{})", c.total, c.per_pass.len(),
+                    if axes.is_empty() { String::new() } else { format!(" · {}", axes.join(" · ")) },
+                    if c.excluded > 0 { format!(", {} excluded", c.excluded) } else { String::new() });
+            }
+            println!("ok: {} files, {} permutations", files.len(), counts.total);
+            Ok(())
+        }
+        Command::Inspect { pack, json } => {
+            let pack = Pack::read(&pack).map_err(|e| Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))?;
+            let bytes = pack.to_bytes().len();
+            let m = &pack.manifest;
+            if json {
+                let value = serde_json::json!({
+                    "format_version": m.format_version,
+                    "generator": m.generator,
+                    "compiler": m.compiler,
+                    "materials": m.materials,
+                    "permutations": m.permutations.len(),
+                    "unique_modules": m.stats.unique_modules,
+                    "stage_modules": m.stats.stage_modules,
+                    "unique_sources": m.stats.unique_sources,
+                    "stage_sources": m.stats.stage_sources,
+                    "dedup_ratio": m.stats.dedup_ratio(),
+                    "spirv_bytes": m.stats.spirv_bytes,
+                    "bytes": bytes,
+                });
+                println!("{}", serde_json::to_string_pretty(&value).map_err(|e| Failure::Internal(e.into()))?);
+            } else {
+                println!("shader pack format {} · {} · {}", m.format_version, m.generator, m.compiler);
+                println!("{} materials, {} permutations, {} bytes", m.materials.len(), m.permutations.len(), bytes);
+                println!(
+                    "{} stage modules → {} unique SPIR-V modules (dedup ratio {:.2}); {} distinct generated sources",
+                    m.stats.stage_modules, m.stats.unique_modules, m.stats.dedup_ratio(), m.stats.unique_sources
+                );
+                for mat in &m.materials {
+                    let axes: Vec<String> = mat.axes.iter().map(|a| format!("{} ×{}", a.name, a.values.len())).collect();
+                    println!(
+                        "  {:<24} {:<10} {:>4} permutations  passes {} ×{}{}",
+                        mat.name,
+                        mat.domain,
+                        mat.permutations,
+                        mat.passes.join("/"),
+                        mat.passes.len(),
+                        if axes.is_empty() { String::new() } else { format!("  · {}", axes.join(" · ")) }
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::Snapshot { library, out } => {
+            let lib = build::load_library(&library.paths())?;
+            let plan = build::plan(lib, u64::MAX)?;
+            let files = build::snapshot_files(&plan);
+            write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
+            eprintln!("wrote {} generated sources to {}", files.len(), out.display());
+            Ok(())
+        }
+    }
+}
+
+/// Replace `out` with exactly `files`: a fresh folder beside it, then a swap.
+fn write_snapshot(out: &Path, files: &[(String, String)]) -> std::io::Result<()> {
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)?;
+    let tmp = parent.join(format!(".snapshot.{}.tmp", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    for (rel, text) in files {
+        let path = tmp.join(rel);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, text)?;
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(out)?;
+    }
+    std::fs::rename(&tmp, out)
+}
