@@ -30,7 +30,12 @@ struct LibraryArgs {
 
 impl LibraryArgs {
     fn paths(&self) -> LibraryPaths {
-        LibraryPaths::new(self.materials.clone(), &display(&self.materials), self.includes.clone(), &display(&self.includes))
+        LibraryPaths::new(
+            self.materials.clone(),
+            &display(&self.materials),
+            self.includes.clone(),
+            &display(&self.includes),
+        )
     }
 }
 
@@ -84,6 +89,9 @@ enum Command {
         /// Output folder; its previous contents are replaced.
         #[arg(long, default_value = "tests/snapshots/glsl")]
         out: PathBuf,
+        /// Inline the include modules, so each file compiles on its own (`glslangValidator`).
+        #[arg(long)]
+        flatten: bool,
     },
 }
 
@@ -122,8 +130,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let bar = std::io::stderr().is_terminal().then(|| {
                 let bar = indicatif::ProgressBar::new(0);
                 bar.set_style(
-                    indicatif::ProgressStyle::with_template("{spinner} compiling {pos}/{len} shaders {wide_bar} {elapsed}")
-                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                    indicatif::ProgressStyle::with_template(
+                        "{spinner} compiling {pos}/{len} shaders {wide_bar} {elapsed}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
                 );
                 bar
             });
@@ -177,15 +187,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let counts = build::count_library(&lib, u64::MAX)?;
             for (name, c) in &counts.materials {
                 let axes: Vec<String> = c.per_axis.iter().map(|(a, k)| format!("{a} ×{k}")).collect();
-                println!("{name}: {} permutations ({} passes{}{})", c.total, c.per_pass.len(),
+                println!(
+                    "{name}: {} permutations ({} passes{}{})",
+                    c.total,
+                    c.per_pass.len(),
                     if axes.is_empty() { String::new() } else { format!(" · {}", axes.join(" · ")) },
-                    if c.excluded > 0 { format!(", {} excluded", c.excluded) } else { String::new() });
+                    if c.excluded > 0 { format!(", {} excluded", c.excluded) } else { String::new() }
+                );
             }
             println!("ok: {} files, {} permutations", files.len(), counts.total);
             Ok(())
         }
         Command::Inspect { pack, json } => {
-            let pack = Pack::read(&pack).map_err(|e| Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))?;
+            let pack =
+                Pack::read(&pack).map_err(|e| Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))?;
             let bytes = pack.to_bytes().len();
             let m = &pack.manifest;
             if json {
@@ -209,10 +224,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 println!("{} materials, {} permutations, {} bytes", m.materials.len(), m.permutations.len(), bytes);
                 println!(
                     "{} stage modules → {} unique SPIR-V modules (dedup ratio {:.2}); {} distinct generated sources",
-                    m.stats.stage_modules, m.stats.unique_modules, m.stats.dedup_ratio(), m.stats.unique_sources
+                    m.stats.stage_modules,
+                    m.stats.unique_modules,
+                    m.stats.dedup_ratio(),
+                    m.stats.unique_sources
                 );
                 for mat in &m.materials {
-                    let axes: Vec<String> = mat.axes.iter().map(|a| format!("{} ×{}", a.name, a.values.len())).collect();
+                    let axes: Vec<String> =
+                        mat.axes.iter().map(|a| format!("{} ×{}", a.name, a.values.len())).collect();
                     println!(
                         "  {:<24} {:<10} {:>4} permutations  passes {} ×{}{}",
                         mat.name,
@@ -226,10 +245,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Snapshot { library, out } => {
+        Command::Snapshot { library, out, flatten } => {
             let lib = build::load_library(&library.paths())?;
             let plan = build::plan(lib, u64::MAX)?;
-            let files = build::snapshot_files(&plan);
+            let mut files = build::snapshot_files(&plan);
+            if flatten {
+                for (rel, text) in &mut files {
+                    *text = plan.library.includes.flatten(text, rel);
+                }
+            }
             write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
             eprintln!("wrote {} generated sources to {}", files.len(), out.display());
             Ok(())

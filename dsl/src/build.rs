@@ -120,8 +120,14 @@ pub fn load_files(includes: IncludeLibrary, files: &[(PathBuf, String)]) -> Resu
             Ok(m) => {
                 if let Some(prev) = materials.iter().find(|p| p.name == m.name) {
                     diags.push(
-                        Diagnostic::at(&m.file, 0..0, format!("material `{}` is also defined in {}", m.name, prev.file.name))
-                            .with_hint("material names are unique in a library; set `name` in [material] or rename the file"),
+                        Diagnostic::at(
+                            &m.file,
+                            0..0,
+                            format!("material `{}` is also defined in {}", m.name, prev.file.name),
+                        )
+                        .with_hint(
+                            "material names are unique in a library; set `name` in [material] or rename the file",
+                        ),
                     );
                 } else {
                     materials.push(m);
@@ -142,7 +148,9 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
     let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
     let files = material_files(paths)?;
     if files.is_empty() {
-        return Err(Diagnostic::in_file(&paths.materials_prefix, &paths.materials, "no material files (*.toml) found").into());
+        return Err(
+            Diagnostic::in_file(&paths.materials_prefix, &paths.materials, "no material files (*.toml) found").into()
+        );
     }
     load_files(includes, &files)
 }
@@ -177,9 +185,11 @@ pub fn count_library(library: &Library, pack_budget: u64) -> Result<LibraryCount
         let mut biggest: Vec<&(String, PermutationCount)> = materials.iter().collect();
         biggest.sort_by(|a, b| b.1.total.cmp(&a.1.total).then(a.0.cmp(&b.0)));
         let top: Vec<String> = biggest.iter().take(4).map(|(n, c)| format!("{n} {}", c.total)).collect();
-        return Err(Diagnostic::plain(format!("the pack expands to {total} permutations, over its budget of {pack_budget}"))
-            .with_hint(format!("largest materials: {}; raise the budget with --pack-budget or trim axes", top.join(", ")))
-            .into());
+        return Err(Diagnostic::plain(format!(
+            "the pack expands to {total} permutations, over its budget of {pack_budget}"
+        ))
+        .with_hint(format!("largest materials: {}; raise the budget with --pack-budget or trim axes", top.join(", ")))
+        .into());
     }
     Ok(LibraryCount { total, materials })
 }
@@ -204,17 +214,18 @@ pub struct Plan {
 /// Count, check budgets, enumerate and generate.
 pub fn plan(library: Library, pack_budget: u64) -> Result<Plan, Diagnostics> {
     let count = count_library(&library, pack_budget)?;
-    let jobs: Vec<(usize, Permutation)> = library
-        .materials
-        .iter()
-        .enumerate()
-        .flat_map(|(i, m)| enumerate(m).into_iter().map(move |p| (i, p)))
-        .collect();
+    let jobs: Vec<(usize, Permutation)> =
+        library.materials.iter().enumerate().flat_map(|(i, m)| enumerate(m).into_iter().map(move |p| (i, p))).collect();
     let permutations = jobs
         .into_par_iter()
         .map(|(i, p)| {
             let m = &library.materials[i];
-            PlannedPermutation { material: i, key: p.key(m), stages: generate(m, &p, &library.includes), permutation: p }
+            PlannedPermutation {
+                material: i,
+                key: p.key(m),
+                stages: generate(m, &p, &library.includes),
+                permutation: p,
+            }
         })
         .collect();
     Ok(Plan { library, count, permutations })
@@ -229,6 +240,8 @@ pub struct CompileStats {
     pub cache_hits: usize,
 }
 
+type CompileResult = Result<Vec<u32>, Diagnostics>;
+
 /// Compiled SPIR-V by source hash.
 #[derive(Debug, Clone)]
 pub struct Compiled {
@@ -238,7 +251,12 @@ pub struct Compiled {
 
 /// Compile the plan's distinct sources on `jobs` threads through the cache. `progress` is told
 /// `(done, total)` as sources finish.
-pub fn compile(plan: &Plan, cache: Option<&Cache>, jobs: usize, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Compiled, Diagnostics> {
+pub fn compile(
+    plan: &Plan,
+    cache: Option<&Cache>,
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Compiled, Diagnostics> {
     let mut unique: BTreeMap<[u8; 32], (&GeneratedStage, usize)> = BTreeMap::new();
     let mut stage_sources = 0;
     for p in &plan.permutations {
@@ -256,7 +274,7 @@ pub fn compile(plan: &Plan, cache: Option<&Cache>, jobs: usize, progress: &(dyn 
         .build()
         .map_err(|e| Diagnostics::from(Diagnostic::plain(format!("cannot start {jobs} compile threads: {e}"))))?;
     let work: Vec<([u8; 32], &GeneratedStage, usize)> = unique.iter().map(|(k, (s, m))| (*k, *s, *m)).collect();
-    let results: Vec<([u8; 32], Result<Vec<u32>, Diagnostics>)> = pool.install(|| {
+    let results: Vec<([u8; 32], CompileResult)> = pool.install(|| {
         work.par_iter()
             .map(|(key_bytes, stage, material)| {
                 let key = blake3::Hash::from_bytes(*key_bytes);
@@ -469,4 +487,3 @@ pub fn snapshot_files(plan: &Plan) -> Vec<(String, String)> {
     out.sort();
     out
 }
-

@@ -65,8 +65,9 @@ pub fn compile_glsl(
         messages: ShaderMessage::DEFAULT | ShaderMessage::VULKAN_RULES | ShaderMessage::SPV_RULES,
     };
     let mut includer = LibraryIncluder { library, seen: HashSet::new() };
-    let input = ShaderInput::new(&source, glslang_stage(stage), &options, None::<&[(&str, Option<&str>)]>, Some(&mut includer))
-        .map_err(|e| Diagnostics::from(Diagnostic::plain(format!("glslang rejected the shader input: {e}"))))?;
+    let input =
+        ShaderInput::new(&source, glslang_stage(stage), &options, None::<&[(&str, Option<&str>)]>, Some(&mut includer))
+            .map_err(|e| Diagnostics::from(Diagnostic::plain(format!("glslang rejected the shader input: {e}"))))?;
     let shader = compiler.create_shader(input).map_err(|e| map_error(&e, library, files))?;
     shader.compile().map_err(|e| map_error(&e, library, files))
 }
@@ -108,22 +109,26 @@ fn locate(rest: &str, library: &IncludeLibrary, files: &[Arc<SourceFile>]) -> Op
     let name = parts.next()?.trim();
     let line: usize = parts.next()?.trim().parse().ok()?;
     let mut message = parts.next()?.trim().to_string();
-    let file = files
-        .iter()
-        .find(|f| f.name == name)
-        .cloned()
-        .or_else(|| library.module_names().iter().filter_map(|m| library.get(m)).find(|m| m.file.name == name).map(|m| m.file.clone()))?;
+    let file = files.iter().find(|f| f.name == name).cloned().or_else(|| {
+        library
+            .module_names()
+            .iter()
+            .filter_map(|m| library.get(m))
+            .find(|m| m.file.name == name)
+            .map(|m| m.file.clone())
+    })?;
     // glslang quotes the offending token first: `'foo' : undeclared identifier`.
     let token = message.strip_prefix('\'').and_then(|m| m.split_once('\'')).map(|(t, _)| t.to_string());
     let line_start = file.line_offset(line);
     let line_text = file.text[line_start..].lines().next().unwrap_or("");
-    let (start, len) = match token.as_deref().filter(|t| !t.is_empty()).and_then(|t| line_text.find(t).map(|i| (i, t.len()))) {
-        Some((i, l)) => (line_start + i, l),
-        None => {
-            let indent = line_text.len() - line_text.trim_start().len();
-            (line_start + indent, line_text.trim().len())
-        }
-    };
+    let (start, len) =
+        match token.as_deref().filter(|t| !t.is_empty()).and_then(|t| line_text.find(t).map(|i| (i, t.len()))) {
+            Some((i, l)) => (line_start + i, l),
+            None => {
+                let indent = line_text.len() - line_text.trim_start().len();
+                (line_start + indent, line_text.trim().len())
+            }
+        };
     if let Some((tok, tail)) = message.split_once(" : ") {
         if token.is_some() {
             message = format!("{tail}: {tok}");

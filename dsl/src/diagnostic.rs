@@ -66,13 +66,7 @@ pub struct Diagnostic {
 impl Diagnostic {
     /// An error at a span of a file.
     pub fn at(file: &Arc<SourceFile>, span: Range<usize>, message: impl Into<String>) -> Self {
-        Self {
-            message: message.into(),
-            file: Some(file.clone()),
-            span: Some(span),
-            label: None,
-            hint: None,
-        }
+        Self { message: message.into(), file: Some(file.clone()), span: Some(span), label: None, hint: None }
     }
 
     /// An error about a whole file, or about no file at all.

@@ -120,14 +120,48 @@ impl IncludeLibrary {
         out.push(name.to_string());
     }
 
+    /// The source with every `#include` replaced by the module's text (each module once, with
+    /// `#line` directives), as a standalone compiler that knows nothing of the library needs it.
+    pub fn flatten(&self, source: &str, name: &str) -> String {
+        let mut out = String::with_capacity(source.len() * 2);
+        let mut seen = HashSet::new();
+        self.flatten_into(source, name, &mut seen, &mut out);
+        out
+    }
+
+    fn flatten_into(&self, text: &str, name: &str, seen: &mut HashSet<String>, out: &mut String) {
+        for (i, line) in text.lines().enumerate() {
+            let target = line
+                .trim_start()
+                .strip_prefix("#include")
+                .map(str::trim)
+                .and_then(|r| r.strip_prefix('"'))
+                .and_then(|r| r.split('"').next());
+            match target.and_then(|t| self.resolve(t)) {
+                Some(module) => {
+                    if seen.insert(module.name.clone()) {
+                        out.push_str(&format!("#line 1 \"{}\"\n", module.file.name));
+                        self.flatten_into(&module.file.text, &module.file.name, seen, out);
+                        out.push_str(&format!("#line {} \"{name}\"\n", i + 2));
+                    }
+                }
+                None => {
+                    out.push_str(line);
+                    out.push('\n');
+                }
+            }
+        }
+    }
+
     /// Unknown targets and cycles, each reported once at the directive that causes it.
     fn check(&self, diags: &mut Diagnostics) {
         for m in self.modules.values() {
             for (dep, span) in &m.includes {
                 if !self.modules.contains_key(dep) {
                     let names: Vec<&str> = self.modules.keys().map(String::as_str).collect();
-                    let mut d = Diagnostic::at(&m.file, span.clone(), format!("`#include` names unknown module `{dep}`"))
-                        .with_label("no such file in the include library");
+                    let mut d =
+                        Diagnostic::at(&m.file, span.clone(), format!("`#include` names unknown module `{dep}`"))
+                            .with_label("no such file in the include library");
                     if let Some(best) = crate::parse::closest(dep, &names) {
                         d = d.with_hint(format!("did you mean `{best}.glsl`?"));
                     }
@@ -222,13 +256,21 @@ fn scan_includes(file: &Arc<SourceFile>, diags: &mut Diagnostics) -> Vec<(String
         let quote_pos = line_start + lead + 1 + (trimmed.len() - 1 - after.len());
         let Some(body) = after.strip_prefix('"') else {
             diags.push(
-                Diagnostic::at(file, quote_pos..line_start + line.trim_end().len(), "`#include` must name a file in double quotes")
-                    .with_hint("write `#include \"math.glsl\"`"),
+                Diagnostic::at(
+                    file,
+                    quote_pos..line_start + line.trim_end().len(),
+                    "`#include` must name a file in double quotes",
+                )
+                .with_hint("write `#include \"math.glsl\"`"),
             );
             continue;
         };
         let Some(end) = body.find('"') else {
-            diags.push(Diagnostic::at(file, quote_pos..line_start + line.trim_end().len(), "unterminated `#include` path"));
+            diags.push(Diagnostic::at(
+                file,
+                quote_pos..line_start + line.trim_end().len(),
+                "unterminated `#include` path",
+            ));
             continue;
         };
         let target = &body[..end];

@@ -87,7 +87,10 @@ mod tests {
     fn key_is_stable_across_runs() {
         // Pinned value: a change here breaks every pack in the field, so it must be deliberate.
         let key = PermutationKey::new("wet_pavement", "main", [("shadows", "pcf_rotated"), ("fog", "true")]);
-        assert_eq!(canonical("wet_pavement", "main", [("shadows", "pcf_rotated"), ("fog", "true")]), "wet_pavement/main/shadows=pcf_rotated/fog=true");
+        assert_eq!(
+            canonical("wet_pavement", "main", [("shadows", "pcf_rotated"), ("fog", "true")]),
+            "wet_pavement/main/shadows=pcf_rotated/fog=true"
+        );
         assert_eq!(key, PermutationKey::from_canonical("wet_pavement/main/shadows=pcf_rotated/fog=true"));
         assert_eq!(PermutationKey::parse_hex(&key.to_string()), Some(key));
     }

@@ -167,7 +167,14 @@ pub fn reflect(material: &Material, pass: Pass) -> Reflection {
             ParamValue::Texture(t) => Some(t.clone()),
             _ => None,
         };
-        bindings.push(BindingDesc { set: 1, binding: 1 + i as u32, name: p.name.clone(), kind, dimension: dim, default });
+        bindings.push(BindingDesc {
+            set: 1,
+            binding: 1 + i as u32,
+            name: p.name.clone(),
+            kind,
+            dimension: dim,
+            default,
+        });
     }
     match material.domain {
         Domain::Surface => {

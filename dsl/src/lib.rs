@@ -25,6 +25,7 @@ pub mod key;
 pub mod layout;
 pub mod material;
 pub mod pack;
+pub mod scene;
 pub mod parse;
 pub mod permutation;
 

@@ -193,13 +193,14 @@ pub enum ParamType {
     Texture2d,
     TextureCube,
     /// A storage image for compute materials, with its texel format.
-    Image2d { format: ImageFormat },
+    Image2d {
+        format: ImageFormat,
+    },
 }
 
 impl ParamType {
-    pub const NAMES: [&'static str; 11] = [
-        "float", "int", "bool", "vec2", "vec3", "vec4", "color", "angle", "texture2d", "texture_cube", "image2d",
-    ];
+    pub const NAMES: [&'static str; 11] =
+        ["float", "int", "bool", "vec2", "vec3", "vec4", "color", "angle", "texture2d", "texture_cube", "image2d"];
 
     pub fn name(&self) -> &'static str {
         match self {

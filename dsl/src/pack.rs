@@ -212,7 +212,8 @@ impl Pack {
                 return Err(corrupt(format!("module {i} lies outside the blob area")));
             }
             let data = &bytes[blob_start + offset..blob_start + offset + len];
-            let words: Vec<u32> = data.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+            let words: Vec<u32> =
+                data.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
             modules.push(words);
             module_hashes.push(hash);
         }

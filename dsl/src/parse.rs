@@ -30,16 +30,19 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
         Err(e) => {
             let span = e.span().unwrap_or(0..0);
             let message = e.message().trim().to_string();
-            return Err(Diagnostic::at(&file, span, format!("malformed TOML: {message}"))
-                .with_label("here")
-                .into());
+            if message == "duplicate key" {
+                let key = text.get(span.clone()).unwrap_or("").trim();
+                return Err(Diagnostic::at(&file, span, format!("duplicate key `{key}`"))
+                    .with_label("defined a second time here")
+                    .with_hint("each key appears once in its table: remove or rename one of them")
+                    .into());
+            }
+            return Err(Diagnostic::at(&file, span, format!("malformed TOML: {message}")).with_label("here").into());
         }
     };
     let root = doc.get_ref();
-    let stem = std::path::Path::new(&file.name)
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem =
+        std::path::Path::new(&file.name).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
 
     let mut header = None;
     let mut features = None;
@@ -74,12 +77,10 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
     let header = cx.material_header(header, &stem);
     let axes = features.map(|f| cx.features(f)).unwrap_or_default();
     let param_list = params.map(|p| cx.params(p)).unwrap_or_default();
-    let code_blocks: Vec<Option<(CodeBlock, Option<[u32; 3]>)>> = blocks
-        .iter()
-        .enumerate()
-        .map(|(i, b)| b.and_then(|b| cx.code_block(b, i == 2, known_modules)))
-        .collect();
+    let code_blocks: Vec<Option<(CodeBlock, Option<[u32; 3]>)>> =
+        blocks.iter().enumerate().map(|(i, b)| b.and_then(|b| cx.code_block(b, i == 2, known_modules))).collect();
 
+    let present = [blocks[0].is_some(), blocks[1].is_some(), blocks[2].is_some()];
     let Some(header) = header else { return Err(cx.diags) };
     let exclusions = excludes.map(|e| cx.exclusions(e, &axes, &header.passes)).unwrap_or_default();
 
@@ -95,14 +96,14 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
     let blocks_span = header.domain_span.clone();
     match domain {
         Domain::Compute => {
-            if compute.is_none() {
+            if !present[2] {
                 cx.diags.push(
                     Diagnostic::at(&file, blocks_span.clone(), "a compute material needs a [compute] block")
                         .with_hint("add [compute] with `code` defining `void kernel(uvec3 id)`"),
                 );
             }
-            for (name, b) in [("vertex", &vertex), ("fragment", &fragment)] {
-                if b.is_some() {
+            for (name, b) in [("vertex", present[0]), ("fragment", present[1])] {
+                if b {
                     cx.diags.push(Diagnostic::at(
                         &file,
                         blocks_span.clone(),
@@ -112,14 +113,14 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
             }
         }
         _ => {
-            if compute.is_some() {
+            if present[2] {
                 cx.diags.push(Diagnostic::at(
                     &file,
                     blocks_span.clone(),
                     format!("a {} material cannot have a [compute] block", domain.name()),
                 ));
             }
-            if fragment.is_none() {
+            if !present[1] {
                 cx.diags.push(
                     Diagnostic::at(
                         &file,
@@ -129,7 +130,7 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
                     .with_hint(format!("its code defines `{}`", entry_point_signature(domain))),
                 );
             }
-            if domain == Domain::Fullscreen && vertex.is_some() {
+            if domain == Domain::Fullscreen && present[0] {
                 cx.diags.push(Diagnostic::at(
                     &file,
                     blocks_span.clone(),
@@ -229,8 +230,8 @@ impl Cx {
         match value.get_ref() {
             DeValue::String(s) => Some(s.as_ref()),
             other => {
-                self.error(value.span(), format!("`{what}` must be a string, found {}", other.type_str()))
-                    .label = Some("expected a string".into());
+                self.error(value.span(), format!("`{what}` must be a string, found {}", other.type_str())).label =
+                    Some("expected a string".into());
                 None
             }
         }
@@ -252,8 +253,8 @@ impl Cx {
                         if is_identifier(s) {
                             name = s.to_string();
                         } else {
-                            self.error(value.span(), format!("material name `{s}` is not an identifier"))
-                                .hint = Some("use lower-case letters, digits and `_`, starting with a letter".into());
+                            self.error(value.span(), format!("material name `{s}` is not an identifier")).hint =
+                                Some("use lower-case letters, digits and `_`, starting with a letter".into());
                         }
                     }
                 }
@@ -332,12 +333,18 @@ impl Cx {
 
     fn passes(&mut self, value: &Spanned<DeValue>, domain: Domain) -> Option<Vec<Pass>> {
         let DeValue::Array(items) = value.get_ref() else {
-            self.error(value.span(), format!("`passes` must be an array of strings, found {}", value.get_ref().type_str()));
+            self.error(
+                value.span(),
+                format!("`passes` must be an array of strings, found {}", value.get_ref().type_str()),
+            );
             return None;
         };
         if items.is_empty() {
-            self.error(value.span(), "`passes` is empty").hint =
-                Some(format!("a {} material takes part in at least one of: {}", domain.name(), pass_names(domain.allowed_passes())));
+            self.error(value.span(), "`passes` is empty").hint = Some(format!(
+                "a {} material takes part in at least one of: {}",
+                domain.name(),
+                pass_names(domain.allowed_passes())
+            ));
             return None;
         }
         let mut out = Vec::new();
@@ -382,8 +389,11 @@ impl Cx {
                 continue;
             }
             let DeValue::Array(items) = value.get_ref() else {
-                self.error(value.span(), format!("axis `{name}` must be an array of values, found {}", value.get_ref().type_str()))
-                    .hint = Some("write `[false, true]` for a switch or `[\"a\", \"b\"]` for a choice".into());
+                self.error(
+                    value.span(),
+                    format!("axis `{name}` must be an array of values, found {}", value.get_ref().type_str()),
+                )
+                .hint = Some("write `[false, true]` for a switch or `[\"a\", \"b\"]` for a choice".into());
                 continue;
             };
             if items.is_empty() {
@@ -406,7 +416,10 @@ impl Cx {
                     }
                     (other, _) => {
                         let expected = if bools { "a boolean" } else { "a string" };
-                        self.error(item.span(), format!("axis `{name}` mixes value types: expected {expected}, found {}", other.type_str()));
+                        self.error(
+                            item.span(),
+                            format!("axis `{name}` mixes value types: expected {expected}, found {}", other.type_str()),
+                        );
                         ok = false;
                         continue;
                     }
@@ -461,8 +474,11 @@ impl Cx {
                         match Pass::parse(s).filter(|p| passes.contains(p)) {
                             Some(p) => ps.push(p),
                             None => {
-                                self.error(v.span(), format!("exclusion names pass `{s}`, which the material does not have")).hint =
-                                    Some(format!("the material's passes: {}", pass_names(passes)));
+                                self.error(
+                                    v.span(),
+                                    format!("exclusion names pass `{s}`, which the material does not have"),
+                                )
+                                .hint = Some(format!("the material's passes: {}", pass_names(passes)));
                                 ok = false;
                             }
                         }
@@ -535,8 +551,11 @@ impl Cx {
 
     fn param(&mut self, name: &str, key_span: Range<usize>, value: &Spanned<DeValue>) -> Option<Param> {
         let DeValue::Table(t) = value.get_ref() else {
-            self.error(value.span(), format!("parameter `{name}` must be a table, found {}", value.get_ref().type_str()))
-                .hint = Some(format!("write `{name} = {{ type = \"float\", default = 0.5 }}`"));
+            self.error(
+                value.span(),
+                format!("parameter `{name}` must be a table, found {}", value.get_ref().type_str()),
+            )
+            .hint = Some(format!("write `{name} = {{ type = \"float\", default = 0.5 }}`"));
             return None;
         };
         let span = key_span.start..value.span().end;
@@ -552,7 +571,12 @@ impl Cx {
                 "range" => range = Some(v),
                 "doc" => doc = self.string(v, "doc").map(str::to_string),
                 "format" => format = Some(v),
-                other => self.unknown_key(k, other, &format!("in parameter `{name}`"), &["type", "default", "range", "doc", "format"]),
+                other => self.unknown_key(
+                    k,
+                    other,
+                    &format!("in parameter `{name}`"),
+                    &["type", "default", "range", "doc", "format"],
+                ),
             }
         }
         let Some(ty_value) = ty_value else {
@@ -606,7 +630,10 @@ impl Cx {
             None => None,
             Some(r) => {
                 if ty.components() != Some(1) || ty == ParamType::Bool {
-                    self.error(r.span(), format!("a `range` is only for float, int and angle parameters, not {}", ty.name()));
+                    self.error(
+                        r.span(),
+                        format!("a `range` is only for float, int and angle parameters, not {}", ty.name()),
+                    );
                     return None;
                 }
                 let nums = self.numbers(r, "range")?;
@@ -626,12 +653,22 @@ impl Cx {
             (ParamType::Image2d { .. }, None) => ParamValue::None,
             (ParamType::Texture2d | ParamType::TextureCube, d) => {
                 let Some(d) = d else {
-                    return Some(Param { name: name.into(), ty, default: ParamValue::Texture("black".into()), range, doc, span });
+                    return Some(Param {
+                        name: name.into(),
+                        ty,
+                        default: ParamValue::Texture("black".into()),
+                        range,
+                        doc,
+                        span,
+                    });
                 };
                 let s = self.string(d, "default")?;
                 if s.is_empty() || s.contains("..") || s.starts_with('/') || s.contains('\\') {
-                    self.error(d.span(), format!("texture `{s}` must be a built-in or a relative path inside the textures folder")).hint =
-                        Some("built-ins: black, white, gray, flat_normal".into());
+                    self.error(
+                        d.span(),
+                        format!("texture `{s}` must be a built-in or a relative path inside the textures folder"),
+                    )
+                    .hint = Some("built-ins: black, white, gray, flat_normal".into());
                     return None;
                 }
                 ParamValue::Texture(s.to_string())
@@ -643,7 +680,10 @@ impl Cx {
             (ParamType::Bool, Some(d)) => match d.get_ref() {
                 DeValue::Boolean(b) => ParamValue::Scalars(vec![if *b { 1.0 } else { 0.0 }]),
                 other => {
-                    self.error(d.span(), format!("parameter `{name}` is a bool, but its default is {}", other.type_str()));
+                    self.error(
+                        d.span(),
+                        format!("parameter `{name}` is a bool, but its default is {}", other.type_str()),
+                    );
                     return None;
                 }
             },
@@ -656,7 +696,10 @@ impl Cx {
                     }
                 },
                 other => {
-                    self.error(d.span(), format!("parameter `{name}` is an int, but its default is {}", other.type_str()));
+                    self.error(
+                        d.span(),
+                        format!("parameter `{name}` is an int, but its default is {}", other.type_str()),
+                    );
                     return None;
                 }
             },
@@ -667,8 +710,15 @@ impl Cx {
                     match self.number(d) {
                         Some(x) => vec![x],
                         None => {
-                            self.error(d.span(), format!("parameter `{name}` is a {}, but its default is {}", ty.name(), d.get_ref().type_str()))
-                                .label = Some("expected a number".into());
+                            self.error(
+                                d.span(),
+                                format!(
+                                    "parameter `{name}` is a {}, but its default is {}",
+                                    ty.name(),
+                                    d.get_ref().type_str()
+                                ),
+                            )
+                            .label = Some("expected a number".into());
                             return None;
                         }
                     }
@@ -681,7 +731,10 @@ impl Cx {
                 };
                 if !want_ok {
                     let want = if ty == ParamType::Color { "3 or 4".to_string() } else { n.to_string() };
-                    self.error(d.span(), format!("default of {} `{name}` needs {want} components, found {}", ty.name(), nums.len()));
+                    self.error(
+                        d.span(),
+                        format!("default of {} `{name}` needs {want} components, found {}", ty.name(), nums.len()),
+                    );
                     return None;
                 }
                 let mut nums = nums;
@@ -735,31 +788,32 @@ impl Cx {
         Some(out)
     }
 
-    fn code_block(&mut self, entry: Entry, is_compute: bool, known: &[String]) -> Option<(CodeBlock, Option<[u32; 3]>)> {
+    fn code_block(
+        &mut self,
+        entry: Entry,
+        is_compute: bool,
+        known: &[String],
+    ) -> Option<(CodeBlock, Option<[u32; 3]>)> {
         let block = entry.0.get_ref().to_string();
         let table = self.table(entry, &block)?;
         let mut uses = Vec::new();
         let mut code = None;
         let mut local_size = None;
-        let mut ok = true;
         for (key, value) in table.iter() {
             match key.get_ref().as_ref() {
                 "uses" => {
                     let DeValue::Array(items) = value.get_ref() else {
                         self.error(value.span(), "`uses` must be an array of include module names");
-                        ok = false;
                         continue;
                     };
                     let mut seen = HashSet::new();
                     for item in items.iter() {
                         let Some(s) = self.string(item, "uses[]") else {
-                            ok = false;
                             continue;
                         };
                         if s.contains("..") || s.starts_with('/') || s.contains('\\') {
                             self.error(item.span(), format!("include `{s}` leaves the include library")).hint =
                                 Some("name a module of the library, such as `fog` or `shadow`".into());
-                            ok = false;
                         } else if !known.iter().any(|k| k == s) {
                             let names: Vec<&str> = known.iter().map(String::as_str).collect();
                             let d = self.error(item.span(), format!("unknown include module `{s}`"));
@@ -768,10 +822,8 @@ impl Cx {
                                 Some(best) => format!("did you mean `{best}`?"),
                                 None => format!("modules: {}", names.join(", ")),
                             });
-                            ok = false;
                         } else if !seen.insert(s.to_string()) {
                             self.error(item.span(), format!("include `{s}` is listed twice"));
-                            ok = false;
                         } else {
                             uses.push((s.to_string(), item.span()));
                         }
@@ -780,23 +832,27 @@ impl Cx {
                 "code" => {
                     if let Some(s) = self.string(value, &format!("{block}.code")) {
                         code = Some((s.to_string(), self.code_start_line(value.span())));
-                    } else {
-                        ok = false;
                     }
                 }
                 "local_size" if is_compute => match self.numbers(value, "local_size") {
-                    Some(n) if n.len() == 3 && n.iter().all(|x| *x >= 1.0 && x.fract() == 0.0) && n.iter().product::<f64>() <= 1024.0 => {
+                    Some(n)
+                        if n.len() == 3
+                            && n.iter().all(|x| *x >= 1.0 && x.fract() == 0.0)
+                            && n.iter().product::<f64>() <= 1024.0 =>
+                    {
                         local_size = Some([n[0] as u32, n[1] as u32, n[2] as u32]);
                     }
                     _ => {
-                        self.error(value.span(), "`local_size` must be three positive integers with a product of at most 1024");
-                        ok = false;
+                        self.error(
+                            value.span(),
+                            "`local_size` must be three positive integers with a product of at most 1024",
+                        );
                     }
                 },
                 other => {
-                    let known_keys: &[&str] = if is_compute { &["uses", "code", "local_size"] } else { &["uses", "code"] };
+                    let known_keys: &[&str] =
+                        if is_compute { &["uses", "code", "local_size"] } else { &["uses", "code"] };
                     self.unknown_key(key, other, &format!("in [{block}]"), known_keys);
-                    ok = false;
                 }
             }
         }
@@ -805,7 +861,9 @@ impl Cx {
                 Some("add `code = '''...'''` with the stage's GLSL".into());
             return None;
         };
-        ok.then_some((CodeBlock { uses, code, code_line }, local_size))
+        // Problems in `uses` are already reported; the block is still returned so that later
+        // checks do not report it missing as well.
+        Some((CodeBlock { uses, code, code_line }, local_size))
     }
 
     /// The 1-based line of the first character of a string value's contents. TOML drops a
@@ -846,10 +904,46 @@ fn pass_names(passes: &[Pass]) -> String {
 pub const RESERVED_AXES: &[&str] = &["pass", "domain", "stage", "material"];
 
 const GLSL_RESERVED: &[&str] = &[
-    "in", "out", "inout", "uniform", "buffer", "shared", "float", "int", "uint", "bool", "vec2", "vec3", "vec4",
-    "mat2", "mat3", "mat4", "void", "return", "if", "else", "for", "while", "do", "discard", "struct", "layout",
-    "const", "true", "false", "sampler", "texture", "input", "output", "precision", "highp", "lowp", "mediump",
-    "frame", "draw", "params",
+    "in",
+    "out",
+    "inout",
+    "uniform",
+    "buffer",
+    "shared",
+    "float",
+    "int",
+    "uint",
+    "bool",
+    "vec2",
+    "vec3",
+    "vec4",
+    "mat2",
+    "mat3",
+    "mat4",
+    "void",
+    "return",
+    "if",
+    "else",
+    "for",
+    "while",
+    "do",
+    "discard",
+    "struct",
+    "layout",
+    "const",
+    "true",
+    "false",
+    "sampler",
+    "texture",
+    "input",
+    "output",
+    "precision",
+    "highp",
+    "lowp",
+    "mediump",
+    "frame",
+    "draw",
+    "params",
 ];
 
 pub fn is_identifier(s: &str) -> bool {

@@ -111,11 +111,8 @@ fn union_size(rules: &[&Exclusion], sizes: &[u64]) -> u64 {
         if empty {
             continue;
         }
-        let size: i128 = allowed
-            .iter()
-            .zip(sizes)
-            .map(|(a, &s)| a.as_ref().map_or(s as i128, |v| v.len() as i128))
-            .product();
+        let size: i128 =
+            allowed.iter().zip(sizes).map(|(a, &s)| a.as_ref().map_or(s as i128, |v| v.len() as i128)).product();
         if mask.count_ones() % 2 == 1 {
             total += size;
         } else {
@@ -176,10 +173,14 @@ pub fn check_budget(material: &Material, count: &PermutationCount) -> Result<(),
         .unwrap_or(material.passes_span.clone());
     let worst = blame.first().map(|b| b.0.clone()).unwrap_or_else(|| "passes".into());
     Err(Box::new(
-        Diagnostic::at(&material.file, span, format!(
-            "material `{}` expands to {} permutations, over its budget of {}",
-            material.name, count.total, material.budget
-        ))
+        Diagnostic::at(
+            &material.file,
+            span,
+            format!(
+                "material `{}` expands to {} permutations, over its budget of {}",
+                material.name, count.total, material.budget
+            ),
+        )
         .with_label(format!("`{worst}` multiplies the count the most"))
         .with_hint(format!(
             "the count is {} ({} excluded); remove values, add [[exclude]] rules, or raise `budget` in [material]",

@@ -19,6 +19,6 @@
 pub mod vulkan;
 
 pub use vulkan::{
-    list_devices, Device, DeviceInfo, DeviceOptions, DeviceSelector, DeviceType, MemoryUsage,
-    RuntimeError, ValidationMessage,
+    list_devices, Device, DeviceInfo, DeviceOptions, DeviceSelector, DeviceType, MemoryUsage, RuntimeError,
+    ValidationMessage,
 };

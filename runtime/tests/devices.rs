@@ -30,20 +30,10 @@ fn lavapipe_is_enumerated_without_validation_messages() {
 #[test]
 fn selecting_by_name_and_index_finds_lavapipe() {
     let devices = list_devices(false).expect("device list");
-    let lavapipe = devices
-        .iter()
-        .find(|d| d.name.contains("llvmpipe"))
-        .expect("lavapipe present");
-    for selector in [
-        DeviceSelector::Name("LLVMPIPE".to_owned()),
-        DeviceSelector::Index(lavapipe.index),
-    ] {
-        let device = Device::new(DeviceOptions {
-            selector,
-            validate: true,
-            ..DeviceOptions::default()
-        })
-        .expect("open lavapipe");
+    let lavapipe = devices.iter().find(|d| d.name.contains("llvmpipe")).expect("lavapipe present");
+    for selector in [DeviceSelector::Name("LLVMPIPE".to_owned()), DeviceSelector::Index(lavapipe.index)] {
+        let device =
+            Device::new(DeviceOptions { selector, validate: true, ..DeviceOptions::default() }).expect("open lavapipe");
         assert_eq!(device.info(), lavapipe);
         common::finish(device);
     }
@@ -59,10 +49,7 @@ fn unknown_device_name_is_a_typed_error_naming_the_available_devices() {
     .err()
     .expect("no device is called voodoo5");
     match &err {
-        RuntimeError::DeviceNotFound {
-            selector,
-            available,
-        } => {
+        RuntimeError::DeviceNotFound { selector, available } => {
             assert!(selector.contains("voodoo5"), "{selector}");
             assert!(available.iter().any(|d| d.name.contains("llvmpipe")));
         }
@@ -72,12 +59,9 @@ fn unknown_device_name_is_a_typed_error_naming_the_available_devices() {
     assert!(message.contains("voodoo5"), "{message}");
     assert!(message.contains("llvmpipe"), "{message}");
 
-    let err = Device::new(DeviceOptions {
-        selector: DeviceSelector::Index(99),
-        ..DeviceOptions::default()
-    })
-    .err()
-    .expect("there are not 100 devices");
+    let err = Device::new(DeviceOptions { selector: DeviceSelector::Index(99), ..DeviceOptions::default() })
+        .err()
+        .expect("there are not 100 devices");
     assert!(matches!(err, RuntimeError::DeviceNotFound { .. }), "{err:?}");
     assert!(err.to_string().contains("index 99"), "{err}");
 }

@@ -2,11 +2,11 @@
 
 mod common;
 
-use downpour_runtime::vulkan::{
-    read_rgba8, save_png, Access, ColorAttachment, GraphicsShaders, GraphicsState, Image,
-    ImageDesc, PipelineLayout, Pipeline, RenderingDesc, RuntimeError,
-};
 use downpour_runtime::vulkan::vk;
+use downpour_runtime::vulkan::{
+    read_rgba8, save_png, Access, ColorAttachment, GraphicsShaders, GraphicsState, Image, ImageDesc, Pipeline,
+    PipelineLayout, RenderingDesc, RuntimeError,
+};
 
 const VERTEX: &str = r#"#version 450
 const vec2 corners[3] = vec2[](vec2(-0.5, -0.5), vec2(0.5, -0.5), vec2(0.0, 0.5));
@@ -22,10 +22,7 @@ const SIZE: u32 = 64;
 const CLEAR: [f32; 4] = [0.0, 0.0, 1.0, 1.0];
 
 fn near(actual: [u8; 4], expected: [u8; 4]) -> bool {
-    actual
-        .iter()
-        .zip(expected)
-        .all(|(&a, e)| (i32::from(a) - i32::from(e)).abs() <= 1)
+    actual.iter().zip(expected).all(|(&a, e)| (i32::from(a) - i32::from(e)).abs() <= 1)
 }
 
 #[test]
@@ -37,32 +34,20 @@ fn triangle_covers_the_centre_and_not_the_corner() {
     let layout = PipelineLayout::new(&device, &[], 0).expect("layout");
     let pipeline = Pipeline::graphics(
         &device,
-        GraphicsShaders {
-            name: "triangle",
-            vertex: &vertex,
-            fragment: &fragment,
-        },
+        GraphicsShaders { name: "triangle", vertex: &vertex, fragment: &fragment },
         &layout,
         &GraphicsState::fullscreen(format),
         None,
     )
     .expect("pipeline");
-    let target = Image::new(
-        &device,
-        "triangle target",
-        ImageDesc::color_target(format, SIZE, SIZE),
-    )
-    .expect("target");
+    let target = Image::new(&device, "triangle target", ImageDesc::color_target(format, SIZE, SIZE)).expect("target");
 
     device
         .submit_and_wait("triangle", |rec| {
             rec.transition(&target, Access::Nothing, Access::ColorAttachmentWrite);
             rec.begin_rendering(&RenderingDesc {
                 extent: target.extent(),
-                color: &[ColorAttachment {
-                    view: target.view(),
-                    clear: Some(CLEAR),
-                }],
+                color: &[ColorAttachment { view: target.view(), clear: Some(CLEAR) }],
                 depth: None,
             });
             rec.bind_pipeline(&pipeline);
@@ -100,17 +85,10 @@ fn triangle_covers_the_centre_and_not_the_corner() {
 #[test]
 fn only_rgba8_images_can_be_read_back() {
     let device = common::validating_device();
-    let hdr = Image::new(
-        &device,
-        "hdr",
-        ImageDesc::color_target(vk::Format::A2B10G10R10_UNORM_PACK32, 4, 4),
-    )
-    .expect("hdr target");
+    let hdr = Image::new(&device, "hdr", ImageDesc::color_target(vk::Format::A2B10G10R10_UNORM_PACK32, 4, 4))
+        .expect("hdr target");
     let err = read_rgba8(&device, &hdr, Access::Nothing).unwrap_err();
-    assert!(
-        matches!(err, RuntimeError::UnsupportedReadbackFormat { .. }),
-        "{err:?}"
-    );
+    assert!(matches!(err, RuntimeError::UnsupportedReadbackFormat { .. }), "{err:?}");
     drop(hdr);
     common::finish(device);
 }

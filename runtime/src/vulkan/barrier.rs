@@ -66,26 +66,16 @@ impl Access {
                 A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ | A::UNIFORM_READ,
                 L::READ_ONLY_OPTIMAL,
             ),
-            Self::ComputeShaderWrite => (
-                S::COMPUTE_SHADER,
-                A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ,
-                L::GENERAL,
-            ),
+            Self::ComputeShaderWrite => {
+                (S::COMPUTE_SHADER, A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ, L::GENERAL)
+            }
             Self::TransferRead => (S::COPY, A::TRANSFER_READ, L::TRANSFER_SRC_OPTIMAL),
             Self::TransferWrite => (S::COPY, A::TRANSFER_WRITE, L::TRANSFER_DST_OPTIMAL),
             Self::HostRead => (S::HOST, A::HOST_READ, L::GENERAL),
             Self::HostWrite => (S::HOST, A::HOST_WRITE, L::GENERAL),
-            Self::VertexBufferRead => (
-                S::VERTEX_ATTRIBUTE_INPUT,
-                A::VERTEX_ATTRIBUTE_READ,
-                L::UNDEFINED,
-            ),
+            Self::VertexBufferRead => (S::VERTEX_ATTRIBUTE_INPUT, A::VERTEX_ATTRIBUTE_READ, L::UNDEFINED),
         };
-        AccessSync {
-            stages,
-            access,
-            layout,
-        }
+        AccessSync { stages, access, layout }
     }
 
     /// Whether this access writes; only writes need their memory made available.
@@ -112,11 +102,7 @@ pub fn image_barrier(
     vk::ImageMemoryBarrier2::default()
         .src_stage_mask(src.stages)
         // A read-only source has nothing to make available; only its execution is ordered.
-        .src_access_mask(if from.writes() {
-            src.access
-        } else {
-            vk::AccessFlags2::NONE
-        })
+        .src_access_mask(if from.writes() { src.access } else { vk::AccessFlags2::NONE })
         .dst_stage_mask(dst.stages)
         .dst_access_mask(dst.access)
         .old_layout(src.layout)
@@ -133,11 +119,7 @@ pub fn memory_barrier(from: Access, to: Access) -> vk::MemoryBarrier2<'static> {
     let (src, dst) = (from.sync(), to.sync());
     vk::MemoryBarrier2::default()
         .src_stage_mask(src.stages)
-        .src_access_mask(if from.writes() {
-            src.access
-        } else {
-            vk::AccessFlags2::NONE
-        })
+        .src_access_mask(if from.writes() { src.access } else { vk::AccessFlags2::NONE })
         .dst_stage_mask(dst.stages)
         .dst_access_mask(dst.access)
 }

@@ -46,11 +46,7 @@ pub struct BufferDesc {
 
 impl BufferDesc {
     pub fn new(size: u64, usage: vk::BufferUsageFlags, location: BufferLocation) -> Self {
-        Self {
-            size,
-            usage,
-            location,
-        }
+        Self { size, usage, location }
     }
 
     /// A mapped buffer a copy or shader writes and the CPU reads.
@@ -84,26 +80,15 @@ pub struct Buffer {
 impl Buffer {
     pub fn new(device: &Device, name: &str, desc: BufferDesc) -> Result<Self> {
         if desc.size == 0 {
-            return Err(RuntimeError::InvalidDescription {
-                what: "buffer",
-                reason: format!("`{name}` has size 0"),
-            });
+            return Err(RuntimeError::InvalidDescription { what: "buffer", reason: format!("`{name}` has size 0") });
         }
         let shared = &device.shared;
-        let info = vk::BufferCreateInfo::default()
-            .size(desc.size)
-            .usage(desc.usage)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let info =
+            vk::BufferCreateInfo::default().size(desc.size).usage(desc.usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: the device is valid and info is fully initialised.
-        let raw = unsafe { shared.raw.create_buffer(&info, None) }
-            .map_err(vk_error("vkCreateBuffer"))?;
+        let raw = unsafe { shared.raw.create_buffer(&info, None) }.map_err(vk_error("vkCreateBuffer"))?;
         // From here on, dropping `buffer` retires the handle (and memory, once bound).
-        let mut buffer = Self {
-            shared: Arc::clone(shared),
-            raw,
-            memory: None,
-            desc,
-        };
+        let mut buffer = Self { shared: Arc::clone(shared), raw, memory: None, desc };
         // SAFETY: raw was just created from this device.
         let requirements = unsafe { shared.raw.get_buffer_memory_requirements(raw) };
         let memory = buffer.memory.insert(shared.memory.allocate(
@@ -114,14 +99,8 @@ impl Buffer {
             MemoryCategory::Buffer,
         )?);
         // SAFETY: the allocation satisfies `requirements` and is bound to nothing else.
-        unsafe {
-            shared.raw.bind_buffer_memory(
-                raw,
-                memory.allocation.memory(),
-                memory.allocation.offset(),
-            )
-        }
-        .map_err(vk_error("vkBindBufferMemory"))?;
+        unsafe { shared.raw.bind_buffer_memory(raw, memory.allocation.memory(), memory.allocation.offset()) }
+            .map_err(vk_error("vkBindBufferMemory"))?;
         Ok(buffer)
     }
 
@@ -141,6 +120,7 @@ impl Buffer {
     ///
     /// Only meaningful once the GPU work that wrote it has completed (a fence was waited for).
     pub fn mapped(&self) -> Result<&[u8]> {
+        self.check_host_visible()?;
         let size = self.desc.size as usize;
         self.memory
             .as_ref()
@@ -151,42 +131,42 @@ impl Buffer {
 
     /// Copies `bytes` into an upload or read-back buffer at `offset`.
     pub fn write(&mut self, offset: u64, bytes: &[u8]) -> Result<()> {
+        self.check_host_visible()?;
         let size = self.desc.size;
         let end = offset.checked_add(bytes.len() as u64);
         if end.is_none_or(|end| end > size) {
             return Err(RuntimeError::InvalidDescription {
                 what: "buffer write",
-                reason: format!(
-                    "{} bytes at offset {offset} do not fit a {size}-byte buffer",
-                    bytes.len()
-                ),
+                reason: format!("{} bytes at offset {offset} do not fit a {size}-byte buffer", bytes.len()),
             });
         }
         let not_mapped = self.not_mapped();
-        let slice = self
-            .memory
-            .as_mut()
-            .and_then(|m| m.allocation.mapped_slice_mut())
-            .ok_or(not_mapped)?;
+        let slice = self.memory.as_mut().and_then(|m| m.allocation.mapped_slice_mut()).ok_or(not_mapped)?;
         let start = offset as usize;
         slice[start..start + bytes.len()].copy_from_slice(bytes);
         Ok(())
     }
 
+    // Decided by location, not by whether the memory happens to be mapped: on lavapipe and
+    // integrated GPUs device-local memory is host visible too, and code that relied on that
+    // would break on a discrete GPU.
+    fn check_host_visible(&self) -> Result<()> {
+        match self.desc.location {
+            BufferLocation::DeviceLocal => Err(self.not_mapped()),
+            BufferLocation::Upload | BufferLocation::Readback => Ok(()),
+        }
+    }
+
     fn not_mapped(&self) -> RuntimeError {
         RuntimeError::InvalidDescription {
             what: "buffer access",
-            reason: format!(
-                "a {:?} buffer is not host-visible; use Upload or Readback",
-                self.desc.location
-            ),
+            reason: format!("a {:?} buffer is not host-visible; use Upload or Readback", self.desc.location),
         }
     }
 }
 
 impl Drop for Buffer {
     fn drop(&mut self) {
-        self.shared
-            .retire(Retired::Buffer(self.raw, self.memory.take()));
+        self.shared.retire(Retired::Buffer(self.raw, self.memory.take()));
     }
 }

@@ -56,12 +56,7 @@ impl<'a> CommandRecorder<'a> {
 
     /// Orders `from` before `to` on the whole image and moves it to `to`'s layout.
     pub fn transition(&mut self, image: &Image, from: Access, to: Access) {
-        let barriers = [barrier::image_barrier(
-            image.raw(),
-            image.full_range(),
-            from,
-            to,
-        )];
+        let barriers = [barrier::image_barrier(image.raw(), image.full_range(), from, to)];
         let dependency = vk::DependencyInfo::default().image_memory_barriers(&barriers);
         // SAFETY: the command buffer is recording; the image belongs to this device.
         unsafe { self.device.cmd_pipeline_barrier2(self.cmd, &dependency) };
@@ -84,44 +79,23 @@ impl<'a> CommandRecorder<'a> {
                 vk::RenderingAttachmentInfo::default()
                     .image_view(c.view)
                     .image_layout(vk::ImageLayout::ATTACHMENT_OPTIMAL)
-                    .load_op(if c.clear.is_some() {
-                        vk::AttachmentLoadOp::CLEAR
-                    } else {
-                        vk::AttachmentLoadOp::LOAD
-                    })
+                    .load_op(if c.clear.is_some() { vk::AttachmentLoadOp::CLEAR } else { vk::AttachmentLoadOp::LOAD })
                     .store_op(vk::AttachmentStoreOp::STORE)
-                    .clear_value(vk::ClearValue {
-                        color: vk::ClearColorValue {
-                            float32: c.clear.unwrap_or_default(),
-                        },
-                    })
+                    .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: c.clear.unwrap_or_default() } })
             })
             .collect();
         let depth = desc.depth.map(|d| {
             vk::RenderingAttachmentInfo::default()
                 .image_view(d.view)
                 .image_layout(vk::ImageLayout::ATTACHMENT_OPTIMAL)
-                .load_op(if d.clear.is_some() {
-                    vk::AttachmentLoadOp::CLEAR
-                } else {
-                    vk::AttachmentLoadOp::LOAD
-                })
+                .load_op(if d.clear.is_some() { vk::AttachmentLoadOp::CLEAR } else { vk::AttachmentLoadOp::LOAD })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue {
-                    depth_stencil: vk::ClearDepthStencilValue {
-                        depth: d.clear.unwrap_or(1.0),
-                        stencil: 0,
-                    },
+                    depth_stencil: vk::ClearDepthStencilValue { depth: d.clear.unwrap_or(1.0), stencil: 0 },
                 })
         });
-        let area = vk::Rect2D {
-            offset: vk::Offset2D { x: 0, y: 0 },
-            extent: desc.extent,
-        };
-        let mut info = vk::RenderingInfo::default()
-            .render_area(area)
-            .layer_count(1)
-            .color_attachments(&color);
+        let area = vk::Rect2D { offset: vk::Offset2D { x: 0, y: 0 }, extent: desc.extent };
+        let mut info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&color);
         if let Some(depth) = depth.as_ref() {
             info = info.depth_attachment(depth);
         }
@@ -149,10 +123,7 @@ impl<'a> CommandRecorder<'a> {
 
     pub fn bind_pipeline(&mut self, pipeline: &Pipeline) {
         // SAFETY: the command buffer is recording.
-        unsafe {
-            self.device
-                .cmd_bind_pipeline(self.cmd, pipeline.bind_point(), pipeline.raw())
-        };
+        unsafe { self.device.cmd_bind_pipeline(self.cmd, pipeline.bind_point(), pipeline.raw()) };
     }
 
     pub fn bind_descriptor_set(
@@ -164,53 +135,29 @@ impl<'a> CommandRecorder<'a> {
     ) {
         // SAFETY: the command buffer is recording; the set matches the layout's set.
         unsafe {
-            self.device.cmd_bind_descriptor_sets(
-                self.cmd,
-                pipeline.bind_point(),
-                layout.raw(),
-                set_index,
-                &[set],
-                &[],
-            )
+            self.device.cmd_bind_descriptor_sets(self.cmd, pipeline.bind_point(), layout.raw(), set_index, &[set], &[])
         };
     }
 
     /// Sets push constants from offset 0 (the range covers every stage).
     pub fn push_constants(&mut self, layout: &PipelineLayout, bytes: &[u8]) {
         // SAFETY: the command buffer is recording; validation checks the range.
-        unsafe {
-            self.device.cmd_push_constants(
-                self.cmd,
-                layout.raw(),
-                vk::ShaderStageFlags::ALL,
-                0,
-                bytes,
-            )
-        };
+        unsafe { self.device.cmd_push_constants(self.cmd, layout.raw(), vk::ShaderStageFlags::ALL, 0, bytes) };
     }
 
     pub fn bind_vertex_buffer(&mut self, binding: u32, buffer: &Buffer) {
         // SAFETY: the command buffer is recording.
-        unsafe {
-            self.device
-                .cmd_bind_vertex_buffers(self.cmd, binding, &[buffer.raw()], &[0])
-        };
+        unsafe { self.device.cmd_bind_vertex_buffers(self.cmd, binding, &[buffer.raw()], &[0]) };
     }
 
     pub fn draw(&mut self, vertex_count: u32, instance_count: u32) {
         // SAFETY: the command buffer is recording inside a rendering pass.
-        unsafe {
-            self.device
-                .cmd_draw(self.cmd, vertex_count, instance_count, 0, 0)
-        };
+        unsafe { self.device.cmd_draw(self.cmd, vertex_count, instance_count, 0, 0) };
     }
 
     pub fn dispatch(&mut self, groups_x: u32, groups_y: u32, groups_z: u32) {
         // SAFETY: the command buffer is recording with a compute pipeline bound.
-        unsafe {
-            self.device
-                .cmd_dispatch(self.cmd, groups_x, groups_y, groups_z)
-        };
+        unsafe { self.device.cmd_dispatch(self.cmd, groups_x, groups_y, groups_z) };
     }
 
     /// Copies mip 0, layer 0 of `image` (in `TRANSFER_SRC_OPTIMAL`) to the start of `buffer`,
@@ -258,11 +205,7 @@ fn whole_layer_copy(image: &Image) -> vk::BufferImageCopy {
             layer_count: 1,
         },
         image_offset: vk::Offset3D::default(),
-        image_extent: vk::Extent3D {
-            width: image.desc().width,
-            height: image.desc().height,
-            depth: 1,
-        },
+        image_extent: vk::Extent3D { width: image.desc().width, height: image.desc().height, depth: 1 },
     }
 }
 
@@ -271,16 +214,22 @@ struct OneShot<'a> {
     shared: &'a DeviceShared,
     pool: vk::CommandPool,
     fence: vk::Fence,
+    submitted: bool,
 }
 
 impl Drop for OneShot<'_> {
     fn drop(&mut self) {
-        // After a timeout the command buffer may still be executing; leaking the pool and
-        // fence is the only safe choice. Otherwise it completed (or the device is lost).
-        if self.shared.is_hung() {
-            return;
+        if self.submitted {
+            // SAFETY: the fence belongs to this device.
+            let status = unsafe { self.shared.raw.get_fence_status(self.fence) };
+            // Still executing (the wait timed out): the pool must outlive the command buffer,
+            // so the device keeps it until teardown. A lost device executes nothing more.
+            if status == Ok(false) {
+                self.shared.abandon(self.fence, self.pool);
+                return;
+            }
         }
-        // SAFETY: the command buffer is not pending (see above).
+        // SAFETY: the command buffer is not pending (never submitted, or its fence signalled).
         unsafe {
             if self.fence != vk::Fence::null() {
                 self.shared.raw.destroy_fence(self.fence, None);
@@ -302,23 +251,15 @@ impl Device {
     ) -> Result<R> {
         let shared = &*self.shared;
         if shared.is_hung() {
-            return Err(RuntimeError::Timeout {
-                what: "an earlier submission",
-                timeout: shared.timeout,
-            });
+            return Err(RuntimeError::Timeout { what: "an earlier submission", timeout: shared.timeout });
         }
         let raw = &shared.raw;
         let pool_info = vk::CommandPoolCreateInfo::default()
             .flags(vk::CommandPoolCreateFlags::TRANSIENT)
             .queue_family_index(shared.queue_family);
         // SAFETY: the device is valid.
-        let pool = unsafe { raw.create_command_pool(&pool_info, None) }
-            .map_err(vk_error("vkCreateCommandPool"))?;
-        let mut one_shot = OneShot {
-            shared,
-            pool,
-            fence: vk::Fence::null(),
-        };
+        let pool = unsafe { raw.create_command_pool(&pool_info, None) }.map_err(vk_error("vkCreateCommandPool"))?;
+        let mut one_shot = OneShot { shared, pool, fence: vk::Fence::null(), submitted: false };
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(pool)
             .level(vk::CommandBufferLevel::PRIMARY)
@@ -328,30 +269,25 @@ impl Device {
             .map_err(vk_error("vkAllocateCommandBuffers"))?
             .first()
             .copied()
-            .ok_or(RuntimeError::Vulkan {
-                call: "vkAllocateCommandBuffers",
-                result: vk::Result::ERROR_UNKNOWN,
-            })?;
-        let begin = vk::CommandBufferBeginInfo::default()
-            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            .ok_or(RuntimeError::Vulkan { call: "vkAllocateCommandBuffers", result: vk::Result::ERROR_UNKNOWN })?;
+        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
         // SAFETY: the command buffer was just allocated.
-        unsafe { raw.begin_command_buffer(cmd, &begin) }
-            .map_err(vk_error("vkBeginCommandBuffer"))?;
+        unsafe { raw.begin_command_buffer(cmd, &begin) }.map_err(vk_error("vkBeginCommandBuffer"))?;
         let mut recorder = CommandRecorder { device: raw, cmd };
         let value = record(&mut recorder)?;
         // SAFETY: recording began above.
         unsafe { raw.end_command_buffer(cmd) }.map_err(vk_error("vkEndCommandBuffer"))?;
 
         // SAFETY: the device is valid.
-        one_shot.fence = unsafe { raw.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .map_err(vk_error("vkCreateFence"))?;
+        one_shot.fence =
+            unsafe { raw.create_fence(&vk::FenceCreateInfo::default(), None) }.map_err(vk_error("vkCreateFence"))?;
         let cmds = [cmd];
         let submit = vk::SubmitInfo::default().command_buffers(&cmds);
         {
             let queue = shared.lock_queue();
             // SAFETY: the queue lock provides external synchronisation; cmd is executable.
-            unsafe { raw.queue_submit(*queue, &[submit], one_shot.fence) }
-                .map_err(vk_error("vkQueueSubmit"))?;
+            unsafe { raw.queue_submit(*queue, &[submit], one_shot.fence) }.map_err(vk_error("vkQueueSubmit"))?;
+            one_shot.submitted = true;
         }
         shared.wait_fence(one_shot.fence, what)?;
         Ok(value)

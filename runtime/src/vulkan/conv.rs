@@ -56,12 +56,8 @@ pub(crate) fn map_descriptor_kind(kind: DescriptorKind) -> vk::DescriptorType {
 /// Which aspects of an image a format has; depth formats are never sampled as colour.
 pub(crate) fn format_aspect(format: vk::Format) -> vk::ImageAspectFlags {
     match format {
-        vk::Format::D16_UNORM | vk::Format::D32_SFLOAT | vk::Format::X8_D24_UNORM_PACK32 => {
-            vk::ImageAspectFlags::DEPTH
-        }
-        vk::Format::D16_UNORM_S8_UINT
-        | vk::Format::D24_UNORM_S8_UINT
-        | vk::Format::D32_SFLOAT_S8_UINT => {
+        vk::Format::D16_UNORM | vk::Format::D32_SFLOAT | vk::Format::X8_D24_UNORM_PACK32 => vk::ImageAspectFlags::DEPTH,
+        vk::Format::D16_UNORM_S8_UINT | vk::Format::D24_UNORM_S8_UINT | vk::Format::D32_SFLOAT_S8_UINT => {
             vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
         }
         vk::Format::S8_UINT => vk::ImageAspectFlags::STENCIL,
@@ -71,10 +67,7 @@ pub(crate) fn format_aspect(format: vk::Format) -> vk::ImageAspectFlags {
 
 /// Whether a read-back of this format is laid out as 4 bytes R, G, B, A per texel.
 pub(crate) fn is_rgba8(format: vk::Format) -> bool {
-    matches!(
-        format,
-        vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB
-    )
+    matches!(format, vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB)
 }
 
 #[cfg(test)]
@@ -84,25 +77,13 @@ mod tests {
     #[test]
     fn stages_map_bit_by_bit() {
         let flags = map_shader_stages(ShaderStages::VERTEX | ShaderStages::FRAGMENT);
-        assert_eq!(
-            flags,
-            vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT
-        );
-        assert_eq!(
-            map_shader_stages(ShaderStages::COMPUTE),
-            vk::ShaderStageFlags::COMPUTE
-        );
+        assert_eq!(flags, vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
+        assert_eq!(map_shader_stages(ShaderStages::COMPUTE), vk::ShaderStageFlags::COMPUTE);
     }
 
     #[test]
     fn shadow_map_format_is_depth() {
-        assert_eq!(
-            format_aspect(vk::Format::D16_UNORM),
-            vk::ImageAspectFlags::DEPTH
-        );
-        assert_eq!(
-            format_aspect(vk::Format::A2B10G10R10_UNORM_PACK32),
-            vk::ImageAspectFlags::COLOR
-        );
+        assert_eq!(format_aspect(vk::Format::D16_UNORM), vk::ImageAspectFlags::DEPTH);
+        assert_eq!(format_aspect(vk::Format::A2B10G10R10_UNORM_PACK32), vk::ImageAspectFlags::COLOR);
     }
 }

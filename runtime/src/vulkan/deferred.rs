@@ -50,9 +50,7 @@ pub(crate) unsafe fn release(device: &ash::Device, memory: &MemoryAllocator, ret
                 Retired::Sampler(raw) => device.destroy_sampler(raw, None),
                 Retired::Pipeline(raw) => device.destroy_pipeline(raw, None),
                 Retired::PipelineLayout(raw) => device.destroy_pipeline_layout(raw, None),
-                Retired::DescriptorSetLayout(raw) => {
-                    device.destroy_descriptor_set_layout(raw, None)
-                }
+                Retired::DescriptorSetLayout(raw) => device.destroy_descriptor_set_layout(raw, None),
                 Retired::DescriptorPool(raw) => device.destroy_descriptor_pool(raw, None),
                 Retired::QueryPool(raw) => device.destroy_query_pool(raw, None),
                 Retired::PipelineCache(raw) => device.destroy_pipeline_cache(raw, None),
@@ -81,14 +79,7 @@ pub(crate) struct FrameRing {
 impl FrameRing {
     pub fn new(fences: Vec<vk::Fence>) -> Self {
         Self {
-            slots: fences
-                .into_iter()
-                .map(|fence| FrameSlot {
-                    fence,
-                    pending: false,
-                    retired: Vec::new(),
-                })
-                .collect(),
+            slots: fences.into_iter().map(|fence| FrameSlot { fence, pending: false, retired: Vec::new() }).collect(),
             current: 0,
             frame_number: 0,
         }
@@ -133,6 +124,11 @@ impl FrameRing {
                 std::mem::take(&mut slot.retired)
             })
             .collect()
+    }
+
+    /// Fences submitted and not yet waited for.
+    pub fn pending_fences(&self) -> Vec<vk::Fence> {
+        self.slots.iter().filter(|s| s.pending).map(|s| s.fence).collect()
     }
 
     pub fn fences(&self) -> impl Iterator<Item = vk::Fence> + '_ {

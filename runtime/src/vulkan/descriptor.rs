@@ -75,11 +75,7 @@ pub const MAX_PUSH_CONSTANT_BYTES: u32 = 128;
 impl PipelineLayout {
     /// Builds set layouts for `bindings` and a push-constant range of `push_constant_bytes`
     /// visible to every stage (0 for none).
-    pub fn new(
-        device: &Device,
-        bindings: &[DescriptorBindingDesc],
-        push_constant_bytes: u32,
-    ) -> Result<Self> {
+    pub fn new(device: &Device, bindings: &[DescriptorBindingDesc], push_constant_bytes: u32) -> Result<Self> {
         let sets = group_by_set(bindings)?;
         if push_constant_bytes > MAX_PUSH_CONSTANT_BYTES || push_constant_bytes % 4 != 0 {
             return Err(RuntimeError::InvalidDescription {
@@ -115,18 +111,15 @@ impl PipelineLayout {
                 .map_err(vk_error("vkCreateDescriptorSetLayout"))?;
             layout.set_layouts.push(raw);
         }
-        let ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::ALL,
-            offset: 0,
-            size: push_constant_bytes,
-        }];
+        let ranges =
+            [vk::PushConstantRange { stage_flags: vk::ShaderStageFlags::ALL, offset: 0, size: push_constant_bytes }];
         let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&layout.set_layouts);
         if push_constant_bytes > 0 {
             info = info.push_constant_ranges(&ranges);
         }
         // SAFETY: the set layouts were created above from this device.
-        layout.raw = unsafe { shared.raw.create_pipeline_layout(&info, None) }
-            .map_err(vk_error("vkCreatePipelineLayout"))?;
+        layout.raw =
+            unsafe { shared.raw.create_pipeline_layout(&info, None) }.map_err(vk_error("vkCreatePipelineLayout"))?;
         Ok(layout)
     }
 
@@ -194,45 +187,29 @@ impl DescriptorPool {
             DescriptorKind::StorageImage,
             DescriptorKind::StorageBuffer,
         ]
-        .map(|kind| vk::DescriptorPoolSize {
-            ty: conv::map_descriptor_kind(kind),
-            descriptor_count: per_kind.max(1),
-        });
-        let info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(max_sets.max(1))
-            .pool_sizes(&sizes);
+        .map(|kind| vk::DescriptorPoolSize { ty: conv::map_descriptor_kind(kind), descriptor_count: per_kind.max(1) });
+        let info = vk::DescriptorPoolCreateInfo::default().max_sets(max_sets.max(1)).pool_sizes(&sizes);
         // SAFETY: the device is valid.
         let raw = unsafe { device.shared.raw.create_descriptor_pool(&info, None) }
             .map_err(vk_error("vkCreateDescriptorPool"))?;
-        Ok(Self {
-            shared: Arc::clone(&device.shared),
-            raw,
-        })
+        Ok(Self { shared: Arc::clone(&device.shared), raw })
     }
 
     /// Allocates a set with the layout of `layout`'s set number `set`.
     pub fn allocate(&mut self, layout: &PipelineLayout, set: u32) -> Result<vk::DescriptorSet> {
-        let set_layout = layout
-            .set_layout(set)
-            .ok_or_else(|| RuntimeError::InvalidDescription {
-                what: "descriptor set",
-                reason: format!(
-                    "the layout has {} sets, not set {set}",
-                    layout.set_layouts.len()
-                ),
-            })?;
+        let set_layout = layout.set_layout(set).ok_or_else(|| RuntimeError::InvalidDescription {
+            what: "descriptor set",
+            reason: format!("the layout has {} sets, not set {set}", layout.set_layouts.len()),
+        })?;
         let layouts = [set_layout];
-        let info = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(self.raw)
-            .set_layouts(&layouts);
+        let info = vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.raw).set_layouts(&layouts);
         // SAFETY: pool and layout belong to this device; `&mut self` provides the external
         // synchronisation that allocating from a pool needs.
-        let sets = unsafe { self.shared.raw.allocate_descriptor_sets(&info) }
-            .map_err(vk_error("vkAllocateDescriptorSets"))?;
-        sets.first().copied().ok_or(RuntimeError::Vulkan {
-            call: "vkAllocateDescriptorSets",
-            result: vk::Result::ERROR_UNKNOWN,
-        })
+        let sets =
+            unsafe { self.shared.raw.allocate_descriptor_sets(&info) }.map_err(vk_error("vkAllocateDescriptorSets"))?;
+        sets.first()
+            .copied()
+            .ok_or(RuntimeError::Vulkan { call: "vkAllocateDescriptorSets", result: vk::Result::ERROR_UNKNOWN })
     }
 }
 
@@ -244,8 +221,14 @@ impl Drop for DescriptorPool {
 
 /// One resource to bind into a descriptor set.
 pub enum DescriptorWrite<'a> {
-    UniformBuffer { binding: u32, buffer: &'a Buffer },
-    StorageBuffer { binding: u32, buffer: &'a Buffer },
+    UniformBuffer {
+        binding: u32,
+        buffer: &'a Buffer,
+    },
+    StorageBuffer {
+        binding: u32,
+        buffer: &'a Buffer,
+    },
     /// Sampled in `READ_ONLY_OPTIMAL` layout (i.e. after `Access::*ShaderRead`).
     CombinedImageSampler {
         binding: u32,
@@ -253,7 +236,10 @@ pub enum DescriptorWrite<'a> {
         sampler: &'a Sampler,
     },
     /// Accessed in `GENERAL` layout (i.e. after `Access::ComputeShaderWrite`).
-    StorageImage { binding: u32, image: &'a Image },
+    StorageImage {
+        binding: u32,
+        image: &'a Image,
+    },
 }
 
 /// Points the bindings of `set` at resources. The set must not be in use by pending work.
@@ -262,25 +248,20 @@ pub fn write_descriptor_set(device: &Device, set: vk::DescriptorSet, writes: &[D
     let buffer_infos: Vec<_> = writes
         .iter()
         .map(|w| match w {
-            DescriptorWrite::UniformBuffer { buffer, .. }
-            | DescriptorWrite::StorageBuffer { buffer, .. } => [vk::DescriptorBufferInfo {
-                buffer: buffer.raw(),
-                offset: 0,
-                range: vk::WHOLE_SIZE,
-            }],
+            DescriptorWrite::UniformBuffer { buffer, .. } | DescriptorWrite::StorageBuffer { buffer, .. } => {
+                [vk::DescriptorBufferInfo { buffer: buffer.raw(), offset: 0, range: vk::WHOLE_SIZE }]
+            }
             _ => [vk::DescriptorBufferInfo::default()],
         })
         .collect();
     let image_infos: Vec<_> = writes
         .iter()
         .map(|w| match w {
-            DescriptorWrite::CombinedImageSampler { image, sampler, .. } => {
-                [vk::DescriptorImageInfo {
-                    sampler: sampler.raw(),
-                    image_view: image.view(),
-                    image_layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
-                }]
-            }
+            DescriptorWrite::CombinedImageSampler { image, sampler, .. } => [vk::DescriptorImageInfo {
+                sampler: sampler.raw(),
+                image_view: image.view(),
+                image_layout: vk::ImageLayout::READ_ONLY_OPTIMAL,
+            }],
             DescriptorWrite::StorageImage { image, .. } => [vk::DescriptorImageInfo {
                 sampler: vk::Sampler::null(),
                 image_view: image.view(),
@@ -323,12 +304,7 @@ mod tests {
     use super::*;
 
     fn b(set: u32, binding: u32) -> DescriptorBindingDesc {
-        DescriptorBindingDesc {
-            set,
-            binding,
-            kind: DescriptorKind::UniformBuffer,
-            stages: ShaderStages::FRAGMENT,
-        }
+        DescriptorBindingDesc { set, binding, kind: DescriptorKind::UniformBuffer, stages: ShaderStages::FRAGMENT }
     }
 
     #[test]
@@ -336,10 +312,7 @@ mod tests {
         let sets = group_by_set(&[b(2, 1), b(0, 3), b(2, 0)]).unwrap();
         assert_eq!(sets.len(), 3);
         assert!(sets[1].is_empty());
-        assert_eq!(
-            sets[2].iter().map(|b| b.binding).collect::<Vec<_>>(),
-            [0, 1]
-        );
+        assert_eq!(sets[2].iter().map(|b| b.binding).collect::<Vec<_>>(), [0, 1]);
     }
 
     #[test]

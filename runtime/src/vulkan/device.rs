@@ -5,7 +5,9 @@
 //! goes onto the current frame's retire list (see `deferred`). [`Device::next_frame`] marks the
 //! end of a frame: it fences everything submitted so far and releases the list of the frame
 //! that many frames ago, once its fence has signalled. Every wait is bounded by
-//! [`DeviceOptions::timeout`]; a timeout or device loss becomes an error, never a hang.
+//! [`DeviceOptions::timeout`]; a timeout or device loss becomes an error, never a hang. After a
+//! timeout the device refuses new work; its teardown waits once more (bounded), and leaks the
+//! device rather than destroy objects a still-running GPU may be using.
 
 use std::mem::ManuallyDrop;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,21 +42,14 @@ pub struct DeviceOptions {
 
 impl Default for DeviceOptions {
     fn default() -> Self {
-        Self {
-            selector: DeviceSelector::Default,
-            validate: false,
-            timeout: DEFAULT_TIMEOUT,
-        }
+        Self { selector: DeviceSelector::Default, validate: false, timeout: DEFAULT_TIMEOUT }
     }
 }
 
 /// Lists the physical devices the Vulkan loader can see (what `downpour devices` prints).
 pub fn list_devices(validate: bool) -> Result<Vec<DeviceInfo>> {
     let instance = Instance::new(validate)?;
-    Ok(physical::enumerate(&instance)?
-        .into_iter()
-        .map(|d| d.info)
-        .collect())
+    Ok(physical::enumerate(&instance)?.into_iter().map(|d| d.info).collect())
 }
 
 /// State shared by the device handle and every resource created from it.
@@ -70,9 +65,11 @@ pub(crate) struct DeviceShared {
     // vkQueueSubmit needs external synchronisation of the queue.
     queue: Mutex<vk::Queue>,
     frames: Mutex<FrameRing>,
-    // Set when a wait timed out: the GPU may still be executing, so teardown must not block
-    // on it or destroy objects it may be using.
+    // Set when a wait timed out: new work is refused, and teardown must not block on the GPU
+    // or destroy objects it may still be using.
     hung: AtomicBool,
+    // Fences and command pools of submissions whose wait timed out; they may still be pending.
+    abandoned: Mutex<Vec<(vk::Fence, vk::CommandPool)>>,
     // Dropped by hand, after the logical device, and not at all if the GPU hung.
     instance: ManuallyDrop<Instance>,
 }
@@ -103,10 +100,7 @@ impl DeviceShared {
             Ok(()) => Ok(()),
             Err(vk::Result::TIMEOUT) => {
                 self.hung.store(true, Ordering::SeqCst);
-                Err(RuntimeError::Timeout {
-                    what,
-                    timeout: self.timeout,
-                })
+                Err(RuntimeError::Timeout { what, timeout: self.timeout })
             }
             Err(result) => Err(vk_error(what)(result)),
         }
@@ -116,9 +110,47 @@ impl DeviceShared {
         self.hung.load(Ordering::SeqCst)
     }
 
+    /// Keeps a timed-out submission's fence and pool until teardown can tell it has finished.
+    pub fn abandon(&self, fence: vk::Fence, pool: vk::CommandPool) {
+        self.abandoned.lock().unwrap_or_else(|p| p.into_inner()).push((fence, pool));
+    }
+
+    /// At teardown, gives submissions that timed out one last bounded wait. Returns whether
+    /// the GPU is done with everything (or lost), so the device can be destroyed normally.
+    fn settle_hung_work(&self) -> bool {
+        if !self.is_hung() {
+            return true;
+        }
+        let abandoned = std::mem::take(&mut *self.abandoned.lock().unwrap_or_else(|p| p.into_inner()));
+        let mut fences: Vec<_> = abandoned.iter().map(|&(fence, _)| fence).collect();
+        fences.extend(self.lock_frames().pending_fences());
+        // Drop cannot report an error, so it waits at least the default timeout before
+        // giving up, even when the device was opened with a shorter one.
+        let grace = self.timeout.max(DEFAULT_TIMEOUT);
+        let nanos = u64::try_from(grace.as_nanos()).unwrap_or(u64::MAX);
+        // SAFETY: every fence belongs to this device.
+        let waited = fences.is_empty()
+            || matches!(
+                unsafe { self.raw.wait_for_fences(&fences, true, nanos) },
+                Ok(()) | Err(vk::Result::ERROR_DEVICE_LOST)
+            );
+        if !waited {
+            return false;
+        }
+        // SAFETY: the fences signalled, so their command buffers are no longer pending.
+        unsafe {
+            for (fence, pool) in abandoned {
+                self.raw.destroy_fence(fence, None);
+                self.raw.destroy_command_pool(pool, None);
+            }
+        }
+        self.hung.store(false, Ordering::SeqCst);
+        true
+    }
+
     fn wait_idle_and_release(&self) -> Result<()> {
         if self.is_hung() {
-            return Ok(());
+            return Err(RuntimeError::Timeout { what: "an earlier submission", timeout: self.timeout });
         }
         // SAFETY: the device is valid; the queue lock keeps submissions out meanwhile.
         let idle = {
@@ -135,9 +167,11 @@ impl DeviceShared {
 
 impl Drop for DeviceShared {
     fn drop(&mut self) {
-        if self.is_hung() {
+        if !self.settle_hung_work() {
             // vkDeviceWaitIdle could block forever and destroying objects the GPU may still
-            // use is undefined behaviour; leaking the device is the only safe way out.
+            // use is undefined behaviour; leaking the device (and the memory blocks the
+            // allocator would otherwise free) is the only safe way out.
+            self.memory.leak();
             return;
         }
         // A lost device makes this fail fast; either way nothing is executing after it.
@@ -166,9 +200,7 @@ impl Device {
         let instance = Instance::new(options.validate)?;
         let physical = physical::select(&physical::enumerate(&instance)?, &options.selector)?;
         let shared = create_shared(instance, physical, options.timeout)?;
-        Ok(Self {
-            shared: Arc::new(shared),
-        })
+        Ok(Self { shared: Arc::new(shared) })
     }
 
     pub fn info(&self) -> &DeviceInfo {
@@ -225,8 +257,7 @@ impl Device {
             let queue = shared.lock_queue();
             // SAFETY: an empty submission with a fence signals it once all earlier work on
             // the queue has completed; the fence is unsignalled (reset when last waited).
-            unsafe { shared.raw.queue_submit(*queue, &[], fence) }
-                .map_err(vk_error("vkQueueSubmit (end of frame)"))?;
+            unsafe { shared.raw.queue_submit(*queue, &[], fence) }.map_err(vk_error("vkQueueSubmit (end of frame)"))?;
         }
         if let Some(fence) = frames.advance() {
             shared.wait_fence(fence, "frame fence")?;
@@ -254,68 +285,44 @@ impl Drop for Device {
     }
 }
 
-fn create_shared(
-    instance: Instance,
-    physical: PhysicalDevice,
-    timeout: Duration,
-) -> Result<DeviceShared> {
+fn create_shared(instance: Instance, physical: PhysicalDevice, timeout: Duration) -> Result<DeviceShared> {
     let raw_instance = instance.raw();
     let name = physical.info.name.clone();
-    let vulkan_1_3 = ApiVersion {
-        major: 1,
-        minor: 3,
-        patch: 0,
-    };
+    let vulkan_1_3 = ApiVersion { major: 1, minor: 3, patch: 0 };
     if physical.info.api_version < vulkan_1_3 {
-        return Err(RuntimeError::MissingFeature {
-            device: name,
-            feature: "Vulkan 1.3",
-        });
+        return Err(RuntimeError::MissingFeature { device: name, feature: "Vulkan 1.3" });
     }
 
     // SAFETY: the physical device handle came from this instance.
-    let families =
-        unsafe { raw_instance.get_physical_device_queue_family_properties(physical.raw) };
+    let families = unsafe { raw_instance.get_physical_device_queue_family_properties(physical.raw) };
     let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
     let (queue_family, family) = families
         .iter()
         .enumerate()
         .find(|(_, f)| f.queue_flags.contains(wanted))
-        .ok_or_else(|| RuntimeError::NoQueueFamily {
-            device: name.clone(),
-        })?;
+        .ok_or_else(|| RuntimeError::NoQueueFamily { device: name.clone() })?;
     let queue_family = queue_family as u32;
 
     let mut supported13 = vk::PhysicalDeviceVulkan13Features::default();
     let mut supported = vk::PhysicalDeviceFeatures2::default().push_next(&mut supported13);
     // SAFETY: as above; the instance is Vulkan 1.3.
     unsafe { raw_instance.get_physical_device_features2(physical.raw, &mut supported) };
-    for (present, feature) in [
-        (supported13.dynamic_rendering, "dynamicRendering"),
-        (supported13.synchronization2, "synchronization2"),
-    ] {
+    for (present, feature) in
+        [(supported13.dynamic_rendering, "dynamicRendering"), (supported13.synchronization2, "synchronization2")]
+    {
         if present == vk::FALSE {
-            return Err(RuntimeError::MissingFeature {
-                device: name,
-                feature,
-            });
+            return Err(RuntimeError::MissingFeature { device: name, feature });
         }
     }
 
     let priorities = [1.0];
-    let queues = [vk::DeviceQueueCreateInfo::default()
-        .queue_family_index(queue_family)
-        .queue_priorities(&priorities)];
-    let mut enabled13 = vk::PhysicalDeviceVulkan13Features::default()
-        .dynamic_rendering(true)
-        .synchronization2(true);
+    let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
+    let mut enabled13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
     let mut enabled = vk::PhysicalDeviceFeatures2::default().push_next(&mut enabled13);
-    let create_info = vk::DeviceCreateInfo::default()
-        .queue_create_infos(&queues)
-        .push_next(&mut enabled);
+    let create_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut enabled);
     // SAFETY: create_info references locals that outlive the call.
-    let raw = unsafe { raw_instance.create_device(physical.raw, &create_info, None) }
-        .map_err(vk_error("vkCreateDevice"))?;
+    let raw =
+        unsafe { raw_instance.create_device(physical.raw, &create_info, None) }.map_err(vk_error("vkCreateDevice"))?;
     // From here on, `raw` must be destroyed on every error path.
     let destroy_raw = |raw: &ash::Device| unsafe { raw.destroy_device(None) };
 
@@ -339,11 +346,7 @@ fn create_shared(
         Ok(allocator) => allocator,
         Err(source) => {
             destroy_raw(&raw);
-            return Err(RuntimeError::Allocation {
-                name: "memory allocator".to_owned(),
-                bytes: 0,
-                source,
-            });
+            return Err(RuntimeError::Allocation { name: "memory allocator".to_owned(), bytes: 0, source });
         }
     };
 
@@ -377,6 +380,7 @@ fn create_shared(
         queue: Mutex::new(queue),
         frames: Mutex::new(FrameRing::new(fences)),
         hung: AtomicBool::new(false),
+        abandoned: Mutex::new(Vec::new()),
         instance: ManuallyDrop::new(instance),
     })
 }

@@ -46,34 +46,22 @@ pub enum RuntimeError {
         "no Vulkan device matches {selector}; available devices: {}",
         list_devices(.available)
     )]
-    DeviceNotFound {
-        selector: String,
-        available: Vec<DeviceInfo>,
-    },
+    DeviceNotFound { selector: String, available: Vec<DeviceInfo> },
 
     #[error("device `{device}` lacks {feature}, which downpour needs")]
-    MissingFeature {
-        device: String,
-        feature: &'static str,
-    },
+    MissingFeature { device: String, feature: &'static str },
 
     #[error("device `{device}` has no queue family that supports both graphics and compute")]
     NoQueueFamily { device: String },
 
     #[error("Vulkan call {call} failed: {result}")]
-    Vulkan {
-        call: &'static str,
-        result: vk::Result,
-    },
+    Vulkan { call: &'static str, result: vk::Result },
 
     #[error("the Vulkan device was lost during {during} (driver crash, GPU reset or hang)")]
     DeviceLost { during: &'static str },
 
     #[error("waiting for {what} timed out after {timeout:?}; the GPU may be hung")]
-    Timeout {
-        what: &'static str,
-        timeout: Duration,
-    },
+    Timeout { what: &'static str, timeout: Duration },
 
     #[error("allocating {bytes} bytes of device memory for `{name}` failed: {source}")]
     Allocation {
@@ -114,11 +102,7 @@ fn list_devices(devices: &[DeviceInfo]) -> String {
     if devices.is_empty() {
         return "none".to_owned();
     }
-    devices
-        .iter()
-        .map(|d| format!("[{}] {} ({})", d.index, d.name, d.device_type))
-        .collect::<Vec<_>>()
-        .join(", ")
+    devices.iter().map(|d| format!("[{}] {} ({})", d.index, d.name, d.device_type)).collect::<Vec<_>>().join(", ")
 }
 
 /// Maps the result of a failed Vulkan call to an error, singling out device loss.

@@ -40,22 +40,12 @@ pub struct ImageDesc {
 impl ImageDesc {
     /// A 2D image with one mip level.
     pub fn flat(format: vk::Format, width: u32, height: u32, usage: vk::ImageUsageFlags) -> Self {
-        Self {
-            kind: ImageKind::Flat,
-            format,
-            width,
-            height,
-            mip_levels: 1,
-            usage,
-        }
+        Self { kind: ImageKind::Flat, format, width, height, mip_levels: 1, usage }
     }
 
     /// A cube map of `size`² faces with one mip level.
     pub fn cube(format: vk::Format, size: u32, usage: vk::ImageUsageFlags) -> Self {
-        Self {
-            kind: ImageKind::Cube,
-            ..Self::flat(format, size, size, usage)
-        }
+        Self { kind: ImageKind::Cube, ..Self::flat(format, size, size, usage) }
     }
 
     /// A colour target that can also be sampled and read back (e.g. the HDR target).
@@ -64,20 +54,13 @@ impl ImageDesc {
             format,
             width,
             height,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT
-                | vk::ImageUsageFlags::SAMPLED
-                | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC,
         )
     }
 
     /// A depth target that can be sampled (e.g. the 16-bit shadow map).
     pub fn depth_target(format: vk::Format, width: u32, height: u32) -> Self {
-        Self::flat(
-            format,
-            width,
-            height,
-            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
-        )
+        Self::flat(format, width, height, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED)
     }
 
     pub fn with_mip_levels(self, mip_levels: u32) -> Self {
@@ -96,10 +79,7 @@ impl ImageDesc {
     }
 
     pub fn extent(&self) -> vk::Extent2D {
-        vk::Extent2D {
-            width: self.width,
-            height: self.height,
-        }
+        vk::Extent2D { width: self.width, height: self.height }
     }
 
     /// Render targets and textures are budgeted separately.
@@ -118,10 +98,7 @@ impl ImageDesc {
         let reason = if self.width == 0 || self.height == 0 {
             Some(format!("`{name}` is {}x{}", self.width, self.height))
         } else if self.kind == ImageKind::Cube && self.width != self.height {
-            Some(format!(
-                "cube map `{name}` has non-square faces {}x{}",
-                self.width, self.height
-            ))
+            Some(format!("cube map `{name}` has non-square faces {}x{}", self.width, self.height))
         } else if self.mip_levels == 0 {
             Some(format!("`{name}` has 0 mip levels"))
         } else if self.usage.is_empty() {
@@ -130,10 +107,7 @@ impl ImageDesc {
             None
         };
         match reason {
-            Some(reason) => Err(RuntimeError::InvalidDescription {
-                what: "image",
-                reason,
-            }),
+            Some(reason) => Err(RuntimeError::InvalidDescription { what: "image", reason }),
             None => Ok(()),
         }
     }
@@ -152,13 +126,7 @@ pub struct ViewDesc {
 impl ViewDesc {
     /// One layer (e.g. a cube face) at mip 0, viewed as a 2D image.
     pub fn layer(layer: u32) -> Self {
-        Self {
-            view_type: vk::ImageViewType::TYPE_2D,
-            base_mip: 0,
-            mip_count: 1,
-            base_layer: layer,
-            layer_count: 1,
-        }
+        Self { view_type: vk::ImageViewType::TYPE_2D, base_mip: 0, mip_count: 1, base_layer: layer, layer_count: 1 }
     }
 }
 
@@ -183,11 +151,7 @@ impl Image {
             .flags(flags)
             .image_type(vk::ImageType::TYPE_2D)
             .format(desc.format)
-            .extent(vk::Extent3D {
-                width: desc.width,
-                height: desc.height,
-                depth: 1,
-            })
+            .extent(vk::Extent3D { width: desc.width, height: desc.height, depth: 1 })
             .mip_levels(desc.mip_levels)
             .array_layers(desc.layers())
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -196,23 +160,15 @@ impl Image {
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: the device is valid and info is fully initialised.
-        let raw = unsafe { shared.raw.create_image(&info, None) }.map_err(|result| {
-            match result {
-                vk::Result::ERROR_FORMAT_NOT_SUPPORTED => RuntimeError::InvalidDescription {
-                    what: "image",
-                    reason: format!("format {:?} is not supported for `{name}`", desc.format),
-                },
-                other => vk_error("vkCreateImage")(other),
-            }
+        let raw = unsafe { shared.raw.create_image(&info, None) }.map_err(|result| match result {
+            vk::Result::ERROR_FORMAT_NOT_SUPPORTED => RuntimeError::InvalidDescription {
+                what: "image",
+                reason: format!("format {:?} is not supported for `{name}`", desc.format),
+            },
+            other => vk_error("vkCreateImage")(other),
         })?;
         // From here on, dropping `image` retires what has been created.
-        let mut image = Self {
-            shared: Arc::clone(shared),
-            raw,
-            memory: None,
-            view: vk::ImageView::null(),
-            desc,
-        };
+        let mut image = Self { shared: Arc::clone(shared), raw, memory: None, view: vk::ImageView::null(), desc };
         // SAFETY: raw was just created from this device.
         let requirements = unsafe { shared.raw.get_image_memory_requirements(raw) };
         let memory = image.memory.insert(shared.memory.allocate(
@@ -223,12 +179,8 @@ impl Image {
             desc.category(),
         )?);
         // SAFETY: the allocation satisfies `requirements` and is bound to nothing else.
-        unsafe {
-            shared
-                .raw
-                .bind_image_memory(raw, memory.allocation.memory(), memory.allocation.offset())
-        }
-        .map_err(vk_error("vkBindImageMemory"))?;
+        unsafe { shared.raw.bind_image_memory(raw, memory.allocation.memory(), memory.allocation.offset()) }
+            .map_err(vk_error("vkBindImageMemory"))?;
         let whole = ViewDesc {
             view_type: match desc.kind {
                 ImageKind::Flat => vk::ImageViewType::TYPE_2D,
@@ -275,11 +227,7 @@ impl Image {
     /// the last time; it is retired like any other resource.
     pub fn create_view(&self, desc: ViewDesc) -> Result<ImageView> {
         let raw = create_raw_view(&self.shared, self.raw, &self.desc, &desc)?;
-        Ok(ImageView {
-            shared: Arc::clone(&self.shared),
-            raw,
-            desc,
-        })
+        Ok(ImageView { shared: Arc::clone(&self.shared), raw, desc })
     }
 }
 
@@ -288,8 +236,7 @@ impl Drop for Image {
         if self.view != vk::ImageView::null() {
             self.shared.retire(Retired::ImageView(self.view));
         }
-        self.shared
-            .retire(Retired::Image(self.raw, self.memory.take()));
+        self.shared.retire(Retired::Image(self.raw, self.memory.take()));
     }
 }
 

@@ -84,23 +84,18 @@ impl Instance {
     pub fn new(validate: bool) -> Result<Self> {
         // SAFETY: loading the system Vulkan loader runs its initialisers; this is the
         // documented way to use ash's `loaded` feature.
-        let entry = unsafe { ash::Entry::load() }
-            .map_err(|source| RuntimeError::LoaderMissing { source })?;
+        let entry = unsafe { ash::Entry::load() }.map_err(|source| RuntimeError::LoaderMissing { source })?;
 
         // SAFETY: entry is a valid loaded library.
         let loader_version = unsafe { entry.try_enumerate_instance_version() }
             .map_err(vk_error("vkEnumerateInstanceVersion"))?
             .unwrap_or(vk::API_VERSION_1_0);
         if loader_version < vk::API_VERSION_1_3 {
-            return Err(RuntimeError::LoaderTooOld {
-                found: super::conv::api_version_string(loader_version),
-            });
+            return Err(RuntimeError::LoaderTooOld { found: super::conv::api_version_string(loader_version) });
         }
 
         if validate && !layer_available(&entry, VALIDATION_LAYER)? {
-            return Err(RuntimeError::ValidationLayerMissing {
-                layer: "VK_LAYER_KHRONOS_validation",
-            });
+            return Err(RuntimeError::ValidationLayerMissing { layer: "VK_LAYER_KHRONOS_validation" });
         }
 
         let log = ValidationLog::default();
@@ -111,15 +106,11 @@ impl Instance {
             .api_version(vk::API_VERSION_1_3);
 
         let layers = [VALIDATION_LAYER.as_ptr()];
-        let extensions = [
-            ash::ext::debug_utils::NAME.as_ptr(),
-            ash::ext::validation_features::NAME.as_ptr(),
-        ];
+        let extensions = [ash::ext::debug_utils::NAME.as_ptr(), ash::ext::validation_features::NAME.as_ptr()];
         // Synchronization validation catches missing barriers, the bug class lavapipe (which
         // executes in order) would otherwise hide until the code meets a real GPU.
         let enabled_checks = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut features =
-            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_checks);
+        let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_checks);
         let mut messenger_info = messenger_create_info(&callback_log);
         let mut create_info = vk::InstanceCreateInfo::default().application_info(&app_info);
         if validate {
@@ -155,14 +146,7 @@ impl Instance {
             None
         };
 
-        Ok(Self {
-            debug,
-            raw,
-            entry,
-            log,
-            _callback_log: callback_log,
-            validate,
-        })
+        Ok(Self { debug, raw, entry, log, _callback_log: callback_log, validate })
     }
 
     pub fn raw(&self) -> &ash::Instance {
@@ -206,17 +190,12 @@ fn layer_available(entry: &ash::Entry, name: &CStr) -> Result<bool> {
     // SAFETY: entry is a valid loaded library.
     let layers = unsafe { entry.enumerate_instance_layer_properties() }
         .map_err(vk_error("vkEnumerateInstanceLayerProperties"))?;
-    Ok(layers
-        .iter()
-        .any(|layer| layer.layer_name_as_c_str().is_ok_and(|n| n == name)))
+    Ok(layers.iter().any(|layer| layer.layer_name_as_c_str().is_ok_and(|n| n == name)))
 }
 
 fn messenger_create_info(log: &ValidationLog) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
     vk::DebugUtilsMessengerCreateInfoEXT::default()
-        .message_severity(
-            vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
-                | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
-        )
+        .message_severity(vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR)
         .message_type(
             vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
                 | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
@@ -241,22 +220,13 @@ unsafe extern "system" fn record_message(
     let (log, data) = unsafe { (&*(user_data as *const ValidationLog), &*data) };
     let text = |s: Option<&CStr>| s.map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     // SAFETY: the layer passes NUL-terminated strings or null.
-    let (id, message) = unsafe {
-        (
-            text(data.message_id_name_as_c_str()),
-            text(data.message_as_c_str()),
-        )
-    };
+    let (id, message) = unsafe { (text(data.message_id_name_as_c_str()), text(data.message_as_c_str())) };
     let severity = if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
         MessageSeverity::Error
     } else {
         MessageSeverity::Warning
     };
-    log.push(ValidationMessage {
-        severity,
-        id,
-        text: message,
-    });
+    log.push(ValidationMessage { severity, id, text: message });
     // Returning FALSE is required: TRUE would abort the Vulkan call that triggered it.
     vk::FALSE
 }

@@ -88,10 +88,7 @@ pub(crate) struct MemoryAllocator {
 
 impl MemoryAllocator {
     pub fn new(allocator: Allocator) -> Self {
-        Self {
-            allocator: Mutex::new(Some(allocator)),
-            accounting: MemoryAccounting::default(),
-        }
+        Self { allocator: Mutex::new(Some(allocator)), accounting: MemoryAccounting::default() }
     }
 
     pub fn allocate(
@@ -115,25 +112,13 @@ impl MemoryAllocator {
                 linear,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .map_err(|source| RuntimeError::Allocation {
-                name: name.to_owned(),
-                bytes: requirements.size,
-                source,
-            })?;
-        self.accounting
-            .counter(category)
-            .fetch_add(requirements.size, Ordering::Relaxed);
-        Ok(DeviceMemory {
-            allocation,
-            category,
-            bytes: requirements.size,
-        })
+            .map_err(|source| RuntimeError::Allocation { name: name.to_owned(), bytes: requirements.size, source })?;
+        self.accounting.counter(category).fetch_add(requirements.size, Ordering::Relaxed);
+        Ok(DeviceMemory { allocation, category, bytes: requirements.size })
     }
 
     pub fn free(&self, memory: DeviceMemory) {
-        self.accounting
-            .counter(memory.category)
-            .fetch_sub(memory.bytes, Ordering::Relaxed);
+        self.accounting.counter(memory.category).fetch_sub(memory.bytes, Ordering::Relaxed);
         if let Some(allocator) = self.lock().as_mut() {
             // Freeing can only fail for an allocation from another allocator, which the
             // raw layer never creates; there is nothing useful to do with that error here.
@@ -146,9 +131,15 @@ impl MemoryAllocator {
         self.lock().take();
     }
 
+    /// Forgets the allocator without freeing its blocks: for a hung device, whose GPU may
+    /// still be writing to them.
+    pub fn leak(&self) {
+        if let Some(allocator) = self.lock().take() {
+            std::mem::forget(allocator);
+        }
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, Option<Allocator>> {
-        self.allocator
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.allocator.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 }

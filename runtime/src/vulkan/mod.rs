@@ -33,8 +33,8 @@ pub use barrier::{image_barrier, memory_barrier, Access, AccessSync};
 pub use buffer::{Buffer, BufferDesc, BufferLocation};
 pub use commands::{ColorAttachment, CommandRecorder, DepthAttachment, RenderingDesc};
 pub use descriptor::{
-    write_descriptor_set, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
-    DescriptorWrite, PipelineLayout, ShaderStages, MAX_PUSH_CONSTANT_BYTES,
+    write_descriptor_set, DescriptorBindingDesc, DescriptorKind, DescriptorPool, DescriptorWrite, PipelineLayout,
+    ShaderStages, MAX_PUSH_CONSTANT_BYTES,
 };
 pub use device::{list_devices, Device, DeviceOptions, DEFAULT_TIMEOUT, FRAMES_IN_FLIGHT};
 pub use error::{Result, RuntimeError, INSTALL_HINT};
@@ -43,8 +43,8 @@ pub use instance::{Instance, MessageSeverity, ValidationLog, ValidationMessage, 
 pub use memory::{MemoryCategory, MemoryUsage};
 pub use physical::{ApiVersion, DeviceInfo, DeviceSelector, DeviceType};
 pub use pipeline::{
-    BlendMode, ColorTargetState, DepthState, GraphicsShaders, GraphicsState, Pipeline,
-    VertexAttribute, VertexBufferLayout,
+    BlendMode, ColorTargetState, DepthState, GraphicsShaders, GraphicsState, Pipeline, VertexAttribute,
+    VertexBufferLayout,
 };
 pub use pipeline_cache::{CacheOrigin, PipelineCache};
 pub use readback::{read_rgba8, save_png, write_png, Rgba8Image};

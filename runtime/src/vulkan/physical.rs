@@ -102,10 +102,7 @@ pub(crate) fn enumerate(instance: &Instance) -> Result<Vec<PhysicalDevice>> {
     Ok(handles
         .into_iter()
         .enumerate()
-        .map(|(index, handle)| PhysicalDevice {
-            raw: handle,
-            info: describe(raw, handle, index),
-        })
+        .map(|(index, handle)| PhysicalDevice { raw: handle, info: describe(raw, handle, index) })
         .collect())
 }
 
@@ -120,14 +117,8 @@ fn describe(instance: &ash::Instance, device: vk::PhysicalDevice, index: usize) 
         .device_name_as_c_str()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|_| format!("device {index}"));
-    let driver_name = driver
-        .driver_name_as_c_str()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let driver_info = driver
-        .driver_info_as_c_str()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let driver_name = driver.driver_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let driver_info = driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let driver = match (driver_name.is_empty(), driver_info.is_empty()) {
         (false, false) => format!("{driver_name} ({driver_info})"),
         (false, true) => driver_name,
@@ -143,23 +134,16 @@ fn describe(instance: &ash::Instance, device: vk::PhysicalDevice, index: usize) 
 }
 
 /// Picks the device `selector` names, or explains which devices exist.
-pub(crate) fn select(
-    devices: &[PhysicalDevice],
-    selector: &DeviceSelector,
-) -> Result<PhysicalDevice> {
+pub(crate) fn select(devices: &[PhysicalDevice], selector: &DeviceSelector) -> Result<PhysicalDevice> {
     if devices.is_empty() {
         return Err(RuntimeError::NoDevice);
     }
     let found = match selector {
-        DeviceSelector::Default => devices
-            .iter()
-            .min_by_key(|d| default_preference(d.info.device_type)),
+        DeviceSelector::Default => devices.iter().min_by_key(|d| default_preference(d.info.device_type)),
         DeviceSelector::Index(index) => devices.get(*index),
         DeviceSelector::Name(name) => {
             let needle = name.to_lowercase();
-            devices
-                .iter()
-                .find(|d| d.info.name.to_lowercase().contains(&needle))
+            devices.iter().find(|d| d.info.name.to_lowercase().contains(&needle))
         }
     };
     found.cloned().ok_or_else(|| RuntimeError::DeviceNotFound {
@@ -190,11 +174,7 @@ mod tests {
                 index,
                 name: name.to_owned(),
                 device_type,
-                api_version: ApiVersion {
-                    major: 1,
-                    minor: 3,
-                    patch: 0,
-                },
+                api_version: ApiVersion { major: 1, minor: 3, patch: 0 },
                 driver: String::new(),
             },
         }
@@ -217,10 +197,8 @@ mod tests {
 
     #[test]
     fn name_is_case_insensitive_substring() {
-        let devices = [
-            fake(0, "llvmpipe (LLVM 15)", DeviceType::Cpu),
-            fake(1, "NVIDIA RTX 4070", DeviceType::DiscreteGpu),
-        ];
+        let devices =
+            [fake(0, "llvmpipe (LLVM 15)", DeviceType::Cpu), fake(1, "NVIDIA RTX 4070", DeviceType::DiscreteGpu)];
         let picked = select(&devices, &DeviceSelector::Name("LLVMPIPE".into())).unwrap();
         assert_eq!(picked.info.index, 0);
         let err = select(&devices, &DeviceSelector::Index(5)).unwrap_err();

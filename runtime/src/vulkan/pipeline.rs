@@ -70,10 +70,7 @@ impl GraphicsState {
     /// no culling: the shape of fullscreen and post-processing passes.
     pub fn fullscreen(format: vk::Format) -> Self {
         Self {
-            color_targets: vec![ColorTargetState {
-                format,
-                blend: BlendMode::Replace,
-            }],
+            color_targets: vec![ColorTargetState { format, blend: BlendMode::Replace }],
             depth: None,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             cull: vk::CullModeFlags::NONE,
@@ -123,18 +120,15 @@ impl Pipeline {
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
             .vertex_attribute_descriptions(&attributes);
-        let input_assembly =
-            vk::PipelineInputAssemblyStateCreateInfo::default().topology(state.topology);
-        let viewport = vk::PipelineViewportStateCreateInfo::default()
-            .viewport_count(1)
-            .scissor_count(1);
+        let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(state.topology);
+        let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
         let raster = vk::PipelineRasterizationStateCreateInfo::default()
             .polygon_mode(vk::PolygonMode::FILL)
             .cull_mode(state.cull)
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
             .line_width(1.0);
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let multisample =
+            vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
         let depth = state.depth.unwrap_or(DepthState {
             format: vk::Format::UNDEFINED,
             compare: vk::CompareOp::ALWAYS,
@@ -144,11 +138,7 @@ impl Pipeline {
             .depth_test_enable(state.depth.is_some())
             .depth_write_enable(depth.write)
             .depth_compare_op(depth.compare);
-        let blend_attachments: Vec<_> = state
-            .color_targets
-            .iter()
-            .map(|t| blend_attachment(t.blend))
-            .collect();
+        let blend_attachments: Vec<_> = state.color_targets.iter().map(|t| blend_attachment(t.blend)).collect();
         let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
@@ -173,11 +163,7 @@ impl Pipeline {
         // SAFETY: all referenced state lives until the call returns; the modules are valid.
         let created = unsafe { shared.raw.create_graphics_pipelines(cache, &[info], None) };
         let raw = first_pipeline(created, "vkCreateGraphicsPipelines")?;
-        Ok(Self {
-            shared: Arc::clone(shared),
-            raw,
-            bind_point: vk::PipelineBindPoint::GRAPHICS,
-        })
+        Ok(Self { shared: Arc::clone(shared), raw, bind_point: vk::PipelineBindPoint::GRAPHICS })
     }
 
     pub fn compute(
@@ -193,18 +179,12 @@ impl Pipeline {
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module.raw)
             .name(c"main");
-        let info = vk::ComputePipelineCreateInfo::default()
-            .stage(stage)
-            .layout(layout.raw());
+        let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.raw());
         let cache = cache.map_or(vk::PipelineCache::null(), PipelineCache::raw);
         // SAFETY: as for graphics pipelines.
         let created = unsafe { shared.raw.create_compute_pipelines(cache, &[info], None) };
         let raw = first_pipeline(created, "vkCreateComputePipelines")?;
-        Ok(Self {
-            shared: Arc::clone(shared),
-            raw,
-            bind_point: vk::PipelineBindPoint::COMPUTE,
-        })
+        Ok(Self { shared: Arc::clone(shared), raw, bind_point: vk::PipelineBindPoint::COMPUTE })
     }
 
     pub fn raw(&self) -> vk::Pipeline {
@@ -227,24 +207,19 @@ fn first_pipeline(
     call: &'static str,
 ) -> Result<vk::Pipeline> {
     match created {
-        Ok(pipelines) => pipelines.first().copied().ok_or(RuntimeError::Vulkan {
-            call,
-            result: vk::Result::ERROR_UNKNOWN,
-        }),
+        Ok(pipelines) => {
+            pipelines.first().copied().ok_or(RuntimeError::Vulkan { call, result: vk::Result::ERROR_UNKNOWN })
+        }
         // With one create info, a failure creates no pipeline, so nothing leaks here.
         Err((_, result)) => Err(vk_error(call)(result)),
     }
 }
 
 fn blend_attachment(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
-    let base = vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA);
+    let base = vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA);
     let (src, dst) = match mode {
         BlendMode::Replace => return base,
-        BlendMode::Alpha => (
-            vk::BlendFactor::SRC_ALPHA,
-            vk::BlendFactor::ONE_MINUS_SRC_ALPHA,
-        ),
+        BlendMode::Alpha => (vk::BlendFactor::SRC_ALPHA, vk::BlendFactor::ONE_MINUS_SRC_ALPHA),
         BlendMode::Additive => (vk::BlendFactor::SRC_ALPHA, vk::BlendFactor::ONE),
     };
     base.blend_enable(true)
@@ -258,35 +233,26 @@ fn blend_attachment(mode: BlendMode) -> vk::PipelineColorBlendAttachmentState {
 
 fn vertex_input(
     buffers: &[VertexBufferLayout],
-) -> (
-    Vec<vk::VertexInputBindingDescription>,
-    Vec<vk::VertexInputAttributeDescription>,
-) {
+) -> (Vec<vk::VertexInputBindingDescription>, Vec<vk::VertexInputAttributeDescription>) {
     let bindings = buffers
         .iter()
         .enumerate()
         .map(|(binding, b)| vk::VertexInputBindingDescription {
             binding: binding as u32,
             stride: b.stride,
-            input_rate: if b.per_instance {
-                vk::VertexInputRate::INSTANCE
-            } else {
-                vk::VertexInputRate::VERTEX
-            },
+            input_rate: if b.per_instance { vk::VertexInputRate::INSTANCE } else { vk::VertexInputRate::VERTEX },
         })
         .collect();
     let attributes = buffers
         .iter()
         .enumerate()
         .flat_map(|(binding, b)| {
-            b.attributes
-                .iter()
-                .map(move |a| vk::VertexInputAttributeDescription {
-                    location: a.location,
-                    binding: binding as u32,
-                    format: a.format,
-                    offset: a.offset,
-                })
+            b.attributes.iter().map(move |a| vk::VertexInputAttributeDescription {
+                location: a.location,
+                binding: binding as u32,
+                format: a.format,
+                offset: a.offset,
+            })
         })
         .collect();
     (bindings, attributes)
@@ -303,8 +269,7 @@ impl<'a> ShaderModule<'a> {
         check_spirv(name, words)?;
         let info = vk::ShaderModuleCreateInfo::default().code(words);
         // SAFETY: the words start with the SPIR-V header (checked above).
-        let raw = unsafe { shared.raw.create_shader_module(&info, None) }
-            .map_err(vk_error("vkCreateShaderModule"))?;
+        let raw = unsafe { shared.raw.create_shader_module(&info, None) }.map_err(vk_error("vkCreateShaderModule"))?;
         Ok(Self { shared, raw })
     }
 }
@@ -324,10 +289,7 @@ fn check_spirv(name: &str, words: &[u32]) -> Result<()> {
         _ if words.len() < 5 => "shorter than the 5-word SPIR-V header",
         _ => return Ok(()),
     };
-    Err(RuntimeError::InvalidSpirv {
-        name: name.to_owned(),
-        reason: reason.to_owned(),
-    })
+    Err(RuntimeError::InvalidSpirv { name: name.to_owned(), reason: reason.to_owned() })
 }
 
 #[cfg(test)]

@@ -45,12 +45,7 @@ impl PipelineCache {
         let data = match std::fs::read(path) {
             Ok(data) => data,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Self::new(device),
-            Err(source) => {
-                return Err(RuntimeError::Io {
-                    path: path.to_owned(),
-                    source,
-                })
-            }
+            Err(source) => return Err(RuntimeError::Io { path: path.to_owned(), source }),
         };
         match check_header(&data, &device.shared.properties) {
             Ok(()) => {
@@ -66,11 +61,7 @@ impl PipelineCache {
         // SAFETY: the device is valid; data was checked to carry this device's header.
         let raw = unsafe { device.shared.raw.create_pipeline_cache(&info, None) }
             .map_err(vk_error("vkCreatePipelineCache"))?;
-        Ok(Self {
-            shared: Arc::clone(&device.shared),
-            raw,
-            origin,
-        })
+        Ok(Self { shared: Arc::clone(&device.shared), raw, origin })
     }
 
     pub fn raw(&self) -> vk::PipelineCache {
@@ -84,8 +75,7 @@ impl PipelineCache {
     /// The cache's current contents, as the driver serialises them.
     pub fn data(&self) -> Result<Vec<u8>> {
         // SAFETY: the cache belongs to this device.
-        unsafe { self.shared.raw.get_pipeline_cache_data(self.raw) }
-            .map_err(vk_error("vkGetPipelineCacheData"))
+        unsafe { self.shared.raw.get_pipeline_cache_data(self.raw) }.map_err(vk_error("vkGetPipelineCacheData"))
     }
 
     /// Writes the contents to `path` atomically (temporary file, then rename).
@@ -180,12 +170,8 @@ mod tests {
     #[test]
     fn header_must_match_device() {
         assert_eq!(check_header(&header(0x10005, 3), &props()), Ok(()));
-        assert!(check_header(&header(0x10de, 3), &props())
-            .unwrap_err()
-            .contains("vendor 0x10de"));
-        assert!(check_header(&header(0x10005, 4), &props())
-            .unwrap_err()
-            .contains("UUID"));
+        assert!(check_header(&header(0x10de, 3), &props()).unwrap_err().contains("vendor 0x10de"));
+        assert!(check_header(&header(0x10005, 4), &props()).unwrap_err().contains("UUID"));
         assert!(check_header(&header(0x10005, 3)[..20], &props()).is_err());
     }
 

@@ -29,9 +29,7 @@ impl Rgba8Image {
             return None;
         }
         let i = ((y as usize) * (self.width as usize) + x as usize) * 4;
-        self.pixels
-            .get(i..i + 4)
-            .map(|p| [p[0], p[1], p[2], p[3]])
+        self.pixels.get(i..i + 4).map(|p| [p[0], p[1], p[2], p[3]])
     }
 }
 
@@ -41,9 +39,7 @@ impl Rgba8Image {
 pub fn read_rgba8(device: &Device, image: &Image, current: Access) -> Result<Rgba8Image> {
     let desc = *image.desc();
     if !conv::is_rgba8(desc.format) {
-        return Err(RuntimeError::UnsupportedReadbackFormat {
-            format: desc.format,
-        });
+        return Err(RuntimeError::UnsupportedReadbackFormat { format: desc.format });
     }
     let bytes = u64::from(desc.width) * u64::from(desc.height) * 4;
     let readback = Buffer::new(device, "rgba8 read-back", BufferDesc::readback(bytes))?;
@@ -53,28 +49,19 @@ pub fn read_rgba8(device: &Device, image: &Image, current: Access) -> Result<Rgb
         rec.memory_barrier(Access::TransferWrite, Access::HostRead);
         Ok(())
     })?;
-    Ok(Rgba8Image {
-        width: desc.width,
-        height: desc.height,
-        pixels: readback.mapped()?.to_vec(),
-    })
+    Ok(Rgba8Image { width: desc.width, height: desc.height, pixels: readback.mapped()?.to_vec() })
 }
 
 /// Encodes `image` as an 8-bit RGBA PNG and writes it to `path` atomically.
 pub fn write_png(path: &Path, image: &Rgba8Image) -> Result<()> {
-    let encode_error = |source| RuntimeError::PngEncode {
-        path: path.to_owned(),
-        source,
-    };
+    let encode_error = |source| RuntimeError::PngEncode { path: path.to_owned(), source };
     let mut encoded = Vec::new();
     {
         let mut encoder = png::Encoder::new(&mut encoded, image.width, image.height);
         encoder.set_color(png::ColorType::Rgba);
         encoder.set_depth(png::BitDepth::Eight);
         let mut writer = encoder.write_header().map_err(encode_error)?;
-        writer
-            .write_image_data(&image.pixels)
-            .map_err(encode_error)?;
+        writer.write_image_data(&image.pixels).map_err(encode_error)?;
         writer.finish().map_err(encode_error)?;
     }
     write_atomically(path, &encoded)

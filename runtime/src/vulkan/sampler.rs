@@ -32,18 +32,11 @@ impl SamplerDesc {
     }
 
     pub fn linear_repeat() -> Self {
-        Self {
-            address: vk::SamplerAddressMode::REPEAT,
-            ..Self::linear_clamp()
-        }
+        Self { address: vk::SamplerAddressMode::REPEAT, ..Self::linear_clamp() }
     }
 
     pub fn nearest_clamp() -> Self {
-        Self {
-            filter: vk::Filter::NEAREST,
-            mipmap: vk::SamplerMipmapMode::NEAREST,
-            ..Self::linear_clamp()
-        }
+        Self { filter: vk::Filter::NEAREST, mipmap: vk::SamplerMipmapMode::NEAREST, ..Self::linear_clamp() }
     }
 
     /// Shadow-map sampler: depth compare `reference <= stored` with linear filtering;
@@ -80,13 +73,8 @@ impl Sampler {
             .max_lod(vk::LOD_CLAMP_NONE)
             .border_color(vk::BorderColor::FLOAT_OPAQUE_WHITE);
         // SAFETY: the device is valid and info is fully initialised.
-        let raw = unsafe { device.shared.raw.create_sampler(&info, None) }
-            .map_err(vk_error("vkCreateSampler"))?;
-        Ok(Self {
-            shared: Arc::clone(&device.shared),
-            raw,
-            desc,
-        })
+        let raw = unsafe { device.shared.raw.create_sampler(&info, None) }.map_err(vk_error("vkCreateSampler"))?;
+        Ok(Self { shared: Arc::clone(&device.shared), raw, desc })
     }
 
     pub fn raw(&self) -> vk::Sampler {

@@ -48,24 +48,13 @@ impl GpuTimer {
                 ),
             });
         }
-        let query_count = u32::try_from(capacity * 2)
-            .ok()
-            .filter(|&n| n > 0)
-            .ok_or_else(|| RuntimeError::Timer {
-                reason: format!("capacity {capacity} is not a usable number of passes"),
-            })?;
-        let info = vk::QueryPoolCreateInfo::default()
-            .query_type(vk::QueryType::TIMESTAMP)
-            .query_count(query_count);
+        let query_count = u32::try_from(capacity * 2).ok().filter(|&n| n > 0).ok_or_else(|| RuntimeError::Timer {
+            reason: format!("capacity {capacity} is not a usable number of passes"),
+        })?;
+        let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(query_count);
         // SAFETY: the device is valid.
-        let pool = unsafe { shared.raw.create_query_pool(&info, None) }
-            .map_err(vk_error("vkCreateQueryPool"))?;
-        Ok(Self {
-            shared: Arc::clone(shared),
-            pool,
-            capacity,
-            passes: Vec::new(),
-        })
+        let pool = unsafe { shared.raw.create_query_pool(&info, None) }.map_err(vk_error("vkCreateQueryPool"))?;
+        Ok(Self { shared: Arc::clone(shared), pool, capacity, passes: Vec::new() })
     }
 
     /// Resets the queries and forgets earlier passes; record before the first `begin`,
@@ -73,28 +62,19 @@ impl GpuTimer {
     pub fn reset(&mut self, rec: &mut CommandRecorder) {
         self.passes.clear();
         // SAFETY: the command buffer is recording; the pool has `capacity * 2` queries.
-        unsafe {
-            rec.device()
-                .cmd_reset_query_pool(rec.raw(), self.pool, 0, (self.capacity * 2) as u32)
-        };
+        unsafe { rec.device().cmd_reset_query_pool(rec.raw(), self.pool, 0, (self.capacity * 2) as u32) };
     }
 
     /// Writes the start timestamp of pass `name`.
     pub fn begin(&mut self, rec: &mut CommandRecorder, name: &str) -> Result<()> {
         if self.passes.len() == self.capacity {
-            return Err(self.misuse(format!(
-                "pass `{name}` exceeds the capacity of {} passes",
-                self.capacity
-            )));
+            return Err(self.misuse(format!("pass `{name}` exceeds the capacity of {} passes", self.capacity)));
         }
         if self.passes.iter().any(|p| p.name == name) {
             return Err(self.misuse(format!("pass `{name}` was already timed")));
         }
         let query = (self.passes.len() * 2) as u32;
-        self.passes.push(TimedPass {
-            name: name.to_owned(),
-            ended: false,
-        });
+        self.passes.push(TimedPass { name: name.to_owned(), ended: false });
         self.write(rec, query);
         Ok(())
     }
@@ -122,20 +102,13 @@ impl GpuTimer {
         }
         let mut ticks = vec![0u64; self.passes.len() * 2];
         // SAFETY: the pool has at least this many queries; without WAIT this never blocks.
-        unsafe {
-            self.shared.raw.get_query_pool_results(
-                self.pool,
-                0,
-                &mut ticks,
-                vk::QueryResultFlags::TYPE_64,
-            )
-        }
-        .map_err(|result| match result {
-            vk::Result::NOT_READY => self.misuse(
-                "results are not ready: read them after the submission's fence".to_owned(),
-            ),
-            other => vk_error("vkGetQueryPoolResults")(other),
-        })?;
+        unsafe { self.shared.raw.get_query_pool_results(self.pool, 0, &mut ticks, vk::QueryResultFlags::TYPE_64) }
+            .map_err(|result| match result {
+                vk::Result::NOT_READY => {
+                    self.misuse("results are not ready: read them after the submission's fence".to_owned())
+                }
+                other => vk_error("vkGetQueryPoolResults")(other),
+            })?;
         let period_ns = f64::from(self.shared.properties.limits.timestamp_period);
         let mask = match self.shared.timestamp_valid_bits {
             64.. => u64::MAX,
@@ -155,12 +128,7 @@ impl GpuTimer {
     fn write(&self, rec: &mut CommandRecorder, query: u32) {
         // SAFETY: the query was reset in this command buffer and is written once.
         unsafe {
-            rec.device().cmd_write_timestamp2(
-                rec.raw(),
-                vk::PipelineStageFlags2::ALL_COMMANDS,
-                self.pool,
-                query,
-            )
+            rec.device().cmd_write_timestamp2(rec.raw(), vk::PipelineStageFlags2::ALL_COMMANDS, self.pool, query)
         };
     }
 

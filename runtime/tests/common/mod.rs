@@ -21,29 +21,15 @@ pub fn compile(stage: glslang::ShaderStage, source: &str) -> Vec<u32> {
         version_profile: None,
         messages: glslang::ShaderMessage::DEFAULT,
     };
-    let input = glslang::ShaderInput::new(
-        &source,
-        stage,
-        &options,
-        None::<&[(&str, Option<&str>)]>,
-        None,
-    )
-    .expect("shader input");
-    compiler
-        .create_shader(input)
-        .expect("parse GLSL")
-        .compile()
-        .expect("compile GLSL")
+    let input = glslang::ShaderInput::new(&source, stage, &options, None::<&[(&str, Option<&str>)]>, None)
+        .expect("shader input");
+    compiler.create_shader(input).expect("parse GLSL").compile().expect("compile GLSL")
 }
 
 /// The default device (lavapipe on a machine without GPU) with validation on.
 pub fn validating_device() -> Device {
-    Device::new(DeviceOptions {
-        selector: DeviceSelector::Default,
-        validate: true,
-        ..DeviceOptions::default()
-    })
-    .unwrap_or_else(|e| panic!("opening a validating device: {e}"))
+    Device::new(DeviceOptions { selector: DeviceSelector::Default, validate: true, ..DeviceOptions::default() })
+        .unwrap_or_else(|e| panic!("opening a validating device: {e}"))
 }
 
 /// Drops the device and asserts that validation recorded nothing over its whole life.
@@ -58,10 +44,6 @@ pub fn assert_no_messages(messages: &[ValidationMessage]) {
         messages.is_empty(),
         "{} validation message(s):\n{}",
         messages.len(),
-        messages
-            .iter()
-            .map(ToString::to_string)
-            .collect::<Vec<_>>()
-            .join("\n")
+        messages.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n")
     );
 }

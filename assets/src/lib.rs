@@ -1,0 +1,1 @@
+//! Asset tools: generated geometry and baked lightmaps for downpour scenes.

@@ -1,0 +1,169 @@
+//! Scene files (`scenes/<name>/scene.toml`): what a render shows. A scene names its camera
+//! path, its objects (mesh, transform, material, the axis values each uses, parameter
+//! overrides, lightmaps), its lights (one shadow-casting light, point and spot lights), the
+//! lightning timeline of the chapter's two lightning channels, fog and tone-map settings, the
+//! effects it enables, and its resolution, frame count and rate.
+//!
+//! This module holds the validated form. Paths are resolved against the scene file's folder;
+//! spans point back into the scene file so the runtime can report problems (a permutation
+//! missing from a pack, a missing mesh) at the author's line.
+
+use std::ops::Range;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::diagnostic::SourceFile;
+
+/// A keyframe of the camera path. Position and target are interpolated linearly (Catmull–Rom
+/// where there are four keys or more) in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraKey {
+    pub time: f32,
+    pub position: [f32; 3],
+    pub target: [f32; 3],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// Vertical field of view in degrees.
+    pub fov_y: f32,
+    pub near: f32,
+    pub far: f32,
+    /// At least one key, sorted by time.
+    pub keys: Vec<CameraKey>,
+}
+
+/// A value for one material parameter, as the scene overrides it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamOverride {
+    Scalars(Vec<f64>),
+    /// A texture path (resolved against the scene folder) or a built-in name.
+    Texture(String),
+}
+
+/// An object of the scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneObject {
+    pub name: String,
+    /// OBJ file, resolved against the scene folder.
+    pub mesh: PathBuf,
+    pub material: String,
+    /// `(axis, value)` the object fixes, in the order written. Axes the object does not name
+    /// take their first value, unless listed in `switchable`.
+    pub features: Vec<(String, String)>,
+    /// Axes left switchable at run time: every value of each is reachable.
+    pub switchable: Vec<String>,
+    pub position: [f32; 3],
+    /// XYZ Euler angles in degrees.
+    pub rotation: [f32; 3],
+    pub scale: [f32; 3],
+    /// RGBS-encoded HDR lightmap (PNG), if any; `None` binds black.
+    pub lightmap: Option<PathBuf>,
+    /// Two-channel lightning lightmap (PNG: r = channel 0, g = channel 1), if any.
+    pub lightning_lightmap: Option<PathBuf>,
+    /// Per-object weights of the two lightning channels.
+    pub lightning_mix: [f32; 2],
+    /// `(param, value)` overrides of the material's defaults.
+    pub params: Vec<(String, ParamOverride)>,
+    /// Whether the object casts shadows into the shadow map.
+    pub casts_shadow: bool,
+    /// Span of the object's table in the scene file.
+    pub span: Range<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LightKind {
+    Directional,
+    Point,
+    Spot,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Light {
+    pub kind: LightKind,
+    /// Exactly one light of a scene casts shadows (the chapter's single shadow map).
+    pub casts_shadow: bool,
+    pub position: [f32; 3],
+    /// Direction the light travels (directional and spot).
+    pub direction: [f32; 3],
+    /// Linear RGB.
+    pub color: [f32; 3],
+    pub intensity: f32,
+    /// Range of point and spot lights, world units.
+    pub radius: f32,
+    /// Spot cone half-angle in degrees.
+    pub cone: f32,
+    pub span: Range<usize>,
+}
+
+/// A key of the lightning timeline: brightness of the two channels at a time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightningKey {
+    pub time: f32,
+    pub brightness: [f32; 2],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lightning {
+    /// Direction towards each lightning flash (the chapter: one far at an angle, one above).
+    pub directions: [[f32; 3]; 2],
+    /// Sorted by time; brightness is linear between keys, 0 outside them.
+    pub keys: Vec<LightningKey>,
+    /// Opacity added to rain and water during a flash (the chapter's translucency trick).
+    pub opacity_bias: f32,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fog {
+    pub color: [f32; 3],
+    pub start: f32,
+    pub end: f32,
+    /// Upper bound of the fog factor (Listing 2's `vFogParams.z`).
+    pub max: f32,
+    /// Glow added by fog (Listing 2's `vFogParams.w`).
+    pub glow: f32,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ToneMap {
+    /// The four control points of the artist spline: input luminance.
+    pub spline_x: [f32; 4],
+    /// Output value at each control point.
+    pub spline_y: [f32; 4],
+    pub exposure: f32,
+}
+
+/// Effects a scene turns on; the runtime creates only their passes and targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Effects {
+    pub shadows: bool,
+    pub fog: bool,
+    pub glow: bool,
+    pub tonemap: bool,
+    pub reflections: bool,
+    pub rain: bool,
+    pub ripples: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub name: String,
+    pub file: Arc<SourceFile>,
+    /// Folder the scene's relative paths are resolved against.
+    pub root: PathBuf,
+    pub resolution: [u32; 2],
+    pub frames: u32,
+    /// Frames per second of the animation clock.
+    pub rate: f32,
+    pub camera: Camera,
+    pub objects: Vec<SceneObject>,
+    pub lights: Vec<Light>,
+    pub lightning: Lightning,
+    pub fog: Fog,
+    pub tonemap: ToneMap,
+    pub effects: Effects,
+    /// Ambient light term (linear RGB).
+    pub ambient: [f32; 3],
+    /// Range of the RGBS lightmaps (16 in the chapter).
+    pub lightmap_range: f32,
+}

@@ -1,0 +1,186 @@
+//! The bad-input corpus: each folder of `tests/bad_input/` is a material library with one
+//! mistake in it (and its own `includes/` where the mistake is in the include library). The
+//! test runs `downpour build` on it over an existing pack and checks that
+//!
+//! * the exit code is 1,
+//! * stderr is exactly `expected.txt` (the rendered diagnostic: file:line:col, source line,
+//!   caret, hint),
+//! * the pack at `--out` is byte-for-byte what it was, and no temporary file is left beside it.
+//!
+//! `DOWNPOUR_BLESS=1 cargo test --test bad_input` rewrites the `expected.txt` files; review the
+//! diff before committing it.
+
+mod common;
+
+use std::fs;
+use std::path::Path;
+use std::process::Command;
+
+use common::{bin, blessing, corpus_dir};
+
+const OLD_PACK: &[u8] = b"an existing pack that a failed build must not touch";
+
+fn run_case(case: &Path) -> Result<(), String> {
+    let out_dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let pack = out_dir.path().join("library.pack");
+    fs::write(&pack, OLD_PACK).map_err(|e| e.to_string())?;
+    let includes = if case.join("includes").is_dir() { "includes".to_string() } else { "../includes".to_string() };
+    let mut args = vec![
+        "build".to_string(),
+        "--materials".into(),
+        "materials".into(),
+        "--includes".into(),
+        includes,
+        "--no-cache".into(),
+        "--out".into(),
+        pack.to_string_lossy().into_owned(),
+    ];
+    if let Ok(extra) = fs::read_to_string(case.join("args")) {
+        args.extend(extra.split_whitespace().map(str::to_string));
+    }
+    let output = Command::new(bin()).args(&args).current_dir(case).output().map_err(|e| e.to_string())?;
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    let name = case.file_name().unwrap_or_default().to_string_lossy();
+    if output.status.code() != Some(1) {
+        return Err(format!("{name}: expected exit code 1, got {:?}\n{stderr}", output.status.code()));
+    }
+    if fs::read(&pack).map_err(|e| e.to_string())? != OLD_PACK {
+        return Err(format!("{name}: the existing pack was modified"));
+    }
+    let leftovers: Vec<_> = fs::read_dir(out_dir.path()).map_err(|e| e.to_string())?.collect();
+    if leftovers.len() != 1 {
+        return Err(format!("{name}: the build left {} files beside the pack", leftovers.len() - 1));
+    }
+    if !stderr.lines().next().is_some_and(|l| l.contains("error")) {
+        return Err(format!("{name}: stderr does not start with an error:\n{stderr}"));
+    }
+    let expected_path = case.join("expected.txt");
+    if blessing() {
+        fs::write(&expected_path, &stderr).map_err(|e| e.to_string())?;
+        return Ok(());
+    }
+    let expected = fs::read_to_string(&expected_path)
+        .map_err(|_| format!("{name}: no expected.txt; run with DOWNPOUR_BLESS=1 and review it"))?;
+    if expected != stderr {
+        return Err(format!("{name}: diagnostic differs\n--- expected\n{expected}\n--- actual\n{stderr}"));
+    }
+    Ok(())
+}
+
+#[test]
+fn every_bad_input_fails_cleanly_with_its_diagnostic() {
+    let root = corpus_dir("bad_input");
+    let mut cases: Vec<_> = fs::read_dir(&root)
+        .expect("tests/bad_input exists")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.join("materials").is_dir())
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 25, "the corpus has {} cases; it should cover at least 25", cases.len());
+    let failures: Vec<String> = cases.iter().filter_map(|c| run_case(c).err()).collect();
+    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+}
+
+/// Diagnostics that have a position must say `file:line:col` on their first line.
+#[test]
+fn positioned_diagnostics_lead_with_file_line_col() {
+    let root = corpus_dir("bad_input");
+    for entry in fs::read_dir(&root).expect("corpus").filter_map(Result::ok) {
+        let Ok(text) = fs::read_to_string(entry.path().join("expected.txt")) else { continue };
+        let first = text.lines().next().unwrap_or_default();
+        if text.contains("┌─") {
+            let loc = first.split(": error").next().unwrap_or_default();
+            let parts: Vec<&str> = loc.rsplitn(3, ':').collect();
+            assert!(
+                parts.len() == 3 && parts[0].parse::<usize>().is_ok() && parts[1].parse::<usize>().is_ok(),
+                "{}: first line `{first}` is not file:line:col",
+                entry.path().display()
+            );
+        }
+    }
+}
+
+/// `downpour check` reports the same problems without compiling, and also exits 1.
+#[test]
+fn check_rejects_what_build_rejects_before_compiling() {
+    let case = corpus_dir("bad_input").join("unknown_key");
+    let output = Command::new(bin())
+        .args(["check", "--materials", "materials", "--includes", "../includes"])
+        .current_dir(&case)
+        .output()
+        .expect("run downpour");
+    assert_eq!(output.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.starts_with("materials/m.toml:2:1: error: unknown key `domian` in [material]"), "{stderr}");
+}
+
+fn build_small_pack(dir: &Path) -> std::path::PathBuf {
+    let case = corpus_dir("bad_input").join("glsl_error");
+    let good = dir.join("materials");
+    fs::create_dir_all(&good).unwrap();
+    let text = fs::read_to_string(case.join("materials/m.toml")).unwrap().replace("wetness", "1.0");
+    fs::write(good.join("m.toml"), text).unwrap();
+    let pack = dir.join("p.pack");
+    let includes = corpus_dir("bad_input").join("includes");
+    let status = Command::new(bin())
+        .args(["build", "--no-cache", "--materials"])
+        .arg(&good)
+        .arg("--includes")
+        .arg(&includes)
+        .arg("--out")
+        .arg(&pack)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    pack
+}
+
+fn inspect_error(pack: &Path) -> (Option<i32>, String) {
+    let output = Command::new(bin()).arg("inspect").arg(pack).output().unwrap();
+    (output.status.code(), String::from_utf8_lossy(&output.stderr).into_owned())
+}
+
+#[test]
+fn damaged_packs_are_refused_with_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_small_pack(dir.path());
+    let bytes = fs::read(&pack).unwrap();
+    assert_eq!(inspect_error(&pack).0, Some(0));
+
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("truncated", bytes[..bytes.len() / 2].to_vec(), "is truncated"),
+        (
+            "flipped",
+            {
+                let mut b = bytes.clone();
+                let mid = b.len() - 100;
+                b[mid] ^= 0x40;
+                b
+            },
+            "checksum does not match",
+        ),
+        (
+            "version",
+            {
+                let mut b = bytes.clone();
+                b[8] = 99;
+                b
+            },
+            "format version 99",
+        ),
+        ("not a pack", b"PK\x03\x04 a zip file".to_vec(), "not a downpour shader pack"),
+        ("empty", Vec::new(), "not a downpour shader pack"),
+        ("trailing", [bytes.as_slice(), b"xx"].concat(), "trailing bytes"),
+    ];
+    for (name, data, needle) in cases {
+        let path = dir.path().join(format!("{}.pack", name.replace(' ', "_")));
+        fs::write(&path, data).unwrap();
+        let (code, stderr) = inspect_error(&path);
+        assert_eq!(code, Some(1), "{name}: {stderr}");
+        assert!(stderr.contains(needle), "{name}: `{stderr}` should say `{needle}`");
+    }
+    let (code, stderr) = inspect_error(&dir.path().join("missing.pack"));
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("cannot read pack"), "{stderr}");
+}

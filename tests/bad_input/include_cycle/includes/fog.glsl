@@ -1,0 +1,4 @@
+// fog
+
+#include "a.glsl"
+vec4 fog_apply(vec3 c, float g, float f) { return vec4(c, g); }

@@ -1,0 +1,3 @@
+// fog
+#include "maths.glsl"
+vec4 fog_apply(vec3 c, float g, float f) { return vec4(c, g); }
