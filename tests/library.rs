@@ -127,7 +127,7 @@ fn rebuilds_compile_only_what_changed() {
     fs::write(&file, edited).unwrap();
     let after = build::plan(build::load_library(&paths).unwrap(), DEFAULT_PACK_BUDGET).unwrap();
     let sources = |p: &build::Plan| -> std::collections::HashSet<String> {
-        p.permutations.iter().flat_map(|q| q.stages.iter().map(|s| s.source.clone())).collect()
+        p.permutations.iter().flat_map(|q| q.stages.iter().map(|s| s.body.clone())).collect()
     };
     let old = sources(&before);
     let changed = sources(&after).difference(&old).count();

@@ -262,7 +262,7 @@ pub fn compile(
     for p in &plan.permutations {
         for s in &p.stages {
             stage_sources += 1;
-            let key = cache_key(s.stage, &s.source, &s.includes, &plan.library.includes);
+            let key = cache_key(s.stage, &s.body, &s.includes, &plan.library.includes);
             unique.entry(*key.as_bytes()).or_insert((s, p.material));
         }
     }
@@ -285,7 +285,7 @@ pub fn compile(
                     }
                     None => {
                         let file = plan.library.materials[*material].file.clone();
-                        let r = compile_glsl(&stage.source, stage.stage, &plan.library.includes, &[file]);
+                        let r = compile_glsl(&stage.body, stage.stage, &plan.library.includes, &[file]);
                         if let (Ok(words), Some(c)) = (&r, cache) {
                             let _ = c.put(&key, words);
                         }
@@ -377,9 +377,9 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
         });
         let mut stages = Vec::new();
         for s in &p.stages {
-            let key = cache_key(s.stage, &s.source, &s.includes, &lib.includes);
+            let key = cache_key(s.stage, &s.body, &s.includes, &lib.includes);
             let words = &compiled.modules[&key];
-            let source_hash = blake3::hash(s.source.as_bytes());
+            let source_hash = blake3::hash(s.body.as_bytes());
             sources.insert(*source_hash.as_bytes());
             let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
             let module_hash = *blake3::hash(&bytes).as_bytes();
@@ -480,7 +480,7 @@ pub fn snapshot_files(plan: &Plan) -> Vec<(String, String)> {
             let slug = p.permutation.value_texts(m).join("-");
             let slug = if slug.is_empty() { "default".to_string() } else { slug };
             p.stages.iter().map(move |s: &GeneratedStage| {
-                (format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension()), s.source.clone())
+                (format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension()), s.source())
             })
         })
         .collect();

@@ -143,6 +143,9 @@ impl IncludeLibrary {
                         out.push_str(&format!("#line 1 \"{}\"\n", module.file.name));
                         self.flatten_into(&module.file.text, &module.file.name, seen, out);
                         out.push_str(&format!("#line {} \"{name}\"\n", i + 2));
+                    } else {
+                        // Already expanded: keep the line so the numbering stays right.
+                        out.push('\n');
                     }
                 }
                 None => {
@@ -290,4 +293,74 @@ fn scan_includes(file: &Arc<SourceFile>, diags: &mut Diagnostics) -> Vec<(String
         out.push((target.trim_end_matches(".glsl").to_string(), span));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn library(files: &[(&str, &str)]) -> Result<IncludeLibrary, Diagnostics> {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, text) in files {
+            let path = dir.path().join(name);
+            fs::create_dir_all(path.parent().unwrap()).unwrap();
+            fs::write(path, text).unwrap();
+        }
+        IncludeLibrary::load(dir.path(), "includes")
+    }
+
+    #[test]
+    fn commented_includes_are_not_followed() {
+        let lib = library(&[
+            ("a.glsl", "// #include \"missing.glsl\"\n/*\n#include \"missing.glsl\"\n*/\n#include \"b.glsl\"\n"),
+            ("b.glsl", "float b() { return 1.0; }\n"),
+        ])
+        .unwrap();
+        assert_eq!(lib.closure(&["a".into()]), vec!["b".to_string(), "a".to_string()]);
+    }
+
+    #[test]
+    fn closure_lists_dependencies_first_and_once() {
+        let lib = library(&[
+            ("math.glsl", ""),
+            ("fog.glsl", "#include \"math.glsl\"\n"),
+            ("post/glow.glsl", "#include \"math.glsl\"\n#include \"fog.glsl\"\n"),
+        ])
+        .unwrap();
+        assert_eq!(lib.closure(&["post/glow".into(), "fog".into()]), vec!["math", "fog", "post/glow"]);
+    }
+
+    #[test]
+    fn cycles_are_reported_at_the_closing_include() {
+        let err = library(&[("a.glsl", "#include \"b.glsl\"\n"), ("b.glsl", "\n\n#include \"a.glsl\"\n")]).unwrap_err();
+        assert_eq!(err.len(), 1);
+        assert_eq!(err.0[0].location().unwrap(), "includes/b.glsl:3:10");
+        assert!(err.0[0].message.contains("a.glsl → b.glsl → a.glsl"), "{}", err.0[0].message);
+    }
+
+    #[test]
+    fn escapes_and_unknown_targets_are_errors() {
+        let err = library(&[("a.glsl", "#include \"../x.glsl\"\n#include \"/etc/y.glsl\"\n#include \"nope.glsl\"\n")])
+            .unwrap_err();
+        let messages: Vec<String> = err.0.iter().map(|d| format!("{} {}", d.location().unwrap(), d.message)).collect();
+        assert_eq!(
+            messages,
+            vec![
+                "includes/a.glsl:1:10 include path `../x.glsl` leaves the include library",
+                "includes/a.glsl:2:10 include path `/etc/y.glsl` leaves the include library",
+                "includes/a.glsl:3:10 `#include` names unknown module `nope`",
+            ]
+        );
+    }
+
+    #[test]
+    fn flatten_inlines_each_module_once_with_line_directives() {
+        let lib = library(&[("math.glsl", "float m;\n"), ("fog.glsl", "#include \"math.glsl\"\nfloat f;\n")]).unwrap();
+        let flat =
+            lib.flatten("#version 450\n#include \"fog.glsl\"\n#include \"math.glsl\"\nvoid main() {}\n", "top.frag");
+        assert_eq!(
+            flat,
+            "#version 450\n#line 1 \"includes/fog.glsl\"\n#line 1 \"includes/math.glsl\"\nfloat m;\n#line 2 \"includes/fog.glsl\"\nfloat f;\n#line 3 \"top.frag\"\n\nvoid main() {}\n"
+        );
+    }
 }

@@ -93,6 +93,7 @@ mod tests {
         );
         assert_eq!(key, PermutationKey::from_canonical("wet_pavement/main/shadows=pcf_rotated/fog=true"));
         assert_eq!(PermutationKey::parse_hex(&key.to_string()), Some(key));
+        assert_eq!(key.to_string(), "6e3a1319d4c9d279");
     }
 
     #[test]
