@@ -8,7 +8,8 @@
 // range:   RGBS: 10-10-10-2 texels, alpha = 2-bit shared scale, decoded range [0, range] with
 //          range = frame.ambient.w (16 in ToyShop). RGBM: [0, range] with 8-bit multiplier.
 //          Every decode is finite and >= 0 for any texel, and encode(decode(t)) is stable;
-//          encodes clamp values above the range and treat NaN and negatives as 0.
+//          encodes clamp values above the range and treat NaN and negatives as 0. Tone-map
+//          inputs: NaN, infinity and negatives read as 0, values above HDR_MAX as HDR_MAX.
 
 #include "math.glsl"
 
@@ -23,7 +24,7 @@ float rgbs_scale(float a, float range) {
 }
 
 vec3 rgbs_decode(vec4 texel, float range) {
-    return saturate(texel.rgb) * rgbs_scale(texel.a, range);
+    return saturate(dp_sanitize(texel.rgb)) * rgbs_scale(dp_sanitize(texel.a), range);
 }
 
 // The texel that decodes closest to `c`: the smallest scale step that holds the brightest
@@ -41,7 +42,7 @@ vec4 rgbs_encode(vec3 c, float range) {
 // RGBM: colour times a per-texel multiplier in alpha, decoded as rgb * a * range. Used for the
 // 8-bit comparison in the encoding report; ToyShop's lightmaps are RGBS.
 vec3 rgbm_decode(vec4 texel, float range) {
-    return saturate(texel.rgb) * saturate(texel.a) * max(range, 0.0);
+    return saturate(dp_sanitize(texel.rgb)) * saturate(dp_sanitize(texel.a)) * max(range, 0.0);
 }
 
 vec4 rgbm_encode(vec3 c, float range) {
@@ -52,6 +53,10 @@ vec4 rgbm_encode(vec3 c, float range) {
     float m = max(ceil(saturate(peak) * 255.0) / 255.0, 1.0 / 255.0);
     return vec4(saturate(v / (m * r)), m);
 }
+
+// Inputs of the tone map are clamped to the largest half float: brighter is not meaningful,
+// and it keeps the luminance dot product from overflowing.
+const float HDR_MAX = 65504.0;
 
 // The artist-editable four-point tone curve: a monotone piecewise-cubic Hermite spline through
 // (px[i], py[i]), i = 0..3, with px increasing. Interior tangents are the harmonic mean of the
@@ -81,7 +86,7 @@ float tonemap_spline_curve(float x, vec4 px, vec4 py) {
 // hue and saturation survive the tone map. Channels that then exceed 1 are clamped (a saturated
 // highlight keeps its hue and loses some saturation). This is the library's default.
 vec3 tonemap_spline_luminance(vec3 hdr, vec4 px, vec4 py) {
-    vec3 c = dp_sanitize(hdr);
+    vec3 c = min(dp_sanitize(hdr), vec3(HDR_MAX));
     float l = luminance(c);
     float mapped = tonemap_spline_curve(l, px, py);
     vec3 out_color = l > 1e-6 ? c * (mapped / l) : vec3(max(mapped, 0.0));
@@ -91,7 +96,7 @@ vec3 tonemap_spline_luminance(vec3 hdr, vec4 px, vec4 py) {
 // The curve applied to each channel on its own: bright saturated lights desaturate towards
 // white as they reach the shoulder, as film does.
 vec3 tonemap_spline_rgb(vec3 hdr, vec4 px, vec4 py) {
-    vec3 c = dp_sanitize(hdr);
+    vec3 c = min(dp_sanitize(hdr), vec3(HDR_MAX));
     return saturate(vec3(
         tonemap_spline_curve(c.r, px, py),
         tonemap_spline_curve(c.g, px, py),

@@ -85,8 +85,7 @@ fn permutation_list_matches_snapshot() {
         .iter()
         .map(|p| {
             let m = &plan.library.materials[p.material];
-            let axes: Vec<String> =
-                m.axes.iter().zip(p.permutation.value_texts(m)).map(|(a, v)| format!("{}={v}", a.name)).collect();
+            let axes: Vec<String> = p.permutation.live_axes(m).iter().map(|(a, v)| format!("{a}={v}")).collect();
             format!("{} {} {} {}", p.key, m.name, p.permutation.pass.name(), axes.join(" "))
         })
         .collect();

@@ -341,7 +341,14 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             axes: m
                 .axes
                 .iter()
-                .map(|a| AxisEntry { name: a.name.clone(), values: a.values.iter().map(|v| v.as_text()).collect() })
+                .map(|a| AxisEntry {
+                    name: a.name.clone(),
+                    values: a.values.iter().map(|v| v.as_text()).collect(),
+                    passes: a.passes.as_ref().map_or_else(
+                        || m.passes.iter().map(|p| p.name().to_string()).collect(),
+                        |ps| ps.iter().map(|p| p.name().to_string()).collect(),
+                    ),
+                })
                 .collect(),
             permutations: c.total,
             per_pass: c.per_pass.clone(),
@@ -398,7 +405,7 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             key: p.key,
             material: m.name.clone(),
             pass: p.permutation.pass.name().into(),
-            axes: m.axes.iter().map(|a| a.name.clone()).zip(p.permutation.value_texts(m)).collect(),
+            axes: p.permutation.live_axes(m).into_iter().map(|(a, v)| (a.to_string(), v)).collect(),
             stages,
             layout,
         });
@@ -477,7 +484,7 @@ pub fn snapshot_files(plan: &Plan) -> Vec<(String, String)> {
         .iter()
         .flat_map(|p| {
             let m = &plan.library.materials[p.material];
-            let slug = p.permutation.value_texts(m).join("-");
+            let slug = p.permutation.live_axes(m).into_iter().map(|(_, v)| v).collect::<Vec<_>>().join("-");
             let slug = if slug.is_empty() { "default".to_string() } else { slug };
             p.stages.iter().map(move |s: &GeneratedStage| {
                 (format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension()), s.source())

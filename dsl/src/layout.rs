@@ -123,7 +123,7 @@ pub fn param_block(material: &Material) -> ParamBlock {
 
 /// Frame globals (set 0, binding 0). Offsets are documented in the book; the runtime writes
 /// this block from its own struct with the same std140 layout.
-pub const FRAME_GLOBALS_SIZE: u32 = 5 * 64 + 14 * 16 + 8 * 32;
+pub const FRAME_GLOBALS_SIZE: u32 = 5 * 64 + 15 * 16 + 8 * 32;
 /// Per-draw data (set 2, binding 0).
 pub const DRAW_DATA_SIZE: u32 = 2 * 64 + 4 * 16;
 /// Push constants of compute materials.
@@ -151,6 +151,8 @@ pub fn reflect(material: &Material, pass: Pass) -> Reflection {
     if geometry {
         bindings.push(sampled(0, 1, "shadow_map", BindingKind::ShadowSampler, "2d"));
         bindings.push(sampled(0, 2, "shadow_rotation", BindingKind::CombinedImageSampler, "2d"));
+        // The half-size reflection buffer of the wet-reflection pass (black when a scene has none).
+        bindings.push(sampled(0, 3, "reflection_buffer", BindingKind::CombinedImageSampler, "2d"));
     }
     let block = param_block(material);
     if !block.members.is_empty() {

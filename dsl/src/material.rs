@@ -147,10 +147,18 @@ impl AxisValue {
 pub struct Axis {
     pub name: String,
     pub values: Vec<AxisValue>,
+    /// The passes whose shaders depend on the axis; `None` means every pass. In the other
+    /// passes the axis is not part of the permutation: it has no define and no place in the key.
+    pub passes: Option<Vec<Pass>>,
     pub span: Range<usize>,
 }
 
 impl Axis {
+    /// Whether permutations of `pass` vary along this axis.
+    pub fn applies_to(&self, pass: Pass) -> bool {
+        self.passes.as_ref().is_none_or(|p| p.contains(&pass))
+    }
+
     pub fn is_bool(&self) -> bool {
         matches!(self.values.first(), Some(AxisValue::Bool(_)))
     }

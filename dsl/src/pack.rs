@@ -39,6 +39,8 @@ const CHECKSUM_LEN: usize = 32;
 pub struct AxisEntry {
     pub name: String,
     pub values: Vec<String>,
+    /// The passes whose permutations vary along this axis; in the others it is not in the key.
+    pub passes: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

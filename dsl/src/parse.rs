@@ -75,7 +75,8 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
         return Err(cx.diags);
     };
     let header = cx.material_header(header, &stem);
-    let axes = features.map(|f| cx.features(f)).unwrap_or_default();
+    let header_passes: Vec<Pass> = header.as_ref().map(|h| h.passes.clone()).unwrap_or_default();
+    let axes = features.map(|f| cx.features(f, &header_passes)).unwrap_or_default();
     let param_list = params.map(|p| cx.params(p)).unwrap_or_default();
     let code_blocks: Vec<Option<(CodeBlock, Option<[u32; 3]>)>> =
         blocks.iter().enumerate().map(|(i, b)| b.and_then(|b| cx.code_block(b, i == 2, known_modules))).collect();
@@ -373,7 +374,7 @@ impl Cx {
         ok.then_some(out)
     }
 
-    fn features(&mut self, entry: Entry) -> Vec<Axis> {
+    fn features(&mut self, entry: Entry, material_passes: &[Pass]) -> Vec<Axis> {
         let Some(table) = self.table(entry, "features") else { return Vec::new() };
         let mut axes = Vec::new();
         for (key, value) in table.iter() {
@@ -388,16 +389,51 @@ impl Cx {
                     Some(format!("reserved names: {}", RESERVED_AXES.join(", ")));
                 continue;
             }
-            let DeValue::Array(items) = value.get_ref() else {
+            // `axis = [values]`, or `axis = { values = [...], passes = [...] }` for an axis that
+            // only some passes depend on.
+            let (values_value, passes) = match value.get_ref() {
+                DeValue::Table(t) => {
+                    let mut values = None;
+                    let mut passes = None;
+                    let mut ok = true;
+                    for (k, v) in t.iter() {
+                        match k.get_ref().as_ref() {
+                            "values" => values = Some(v),
+                            "passes" => passes = Some(v),
+                            other => {
+                                self.unknown_key(k, other, &format!("in axis `{name}`"), &["values", "passes"]);
+                                ok = false;
+                            }
+                        }
+                    }
+                    let Some(values) = values else {
+                        if ok {
+                            self.error(value.span(), format!("axis `{name}` has no `values`")).hint =
+                                Some(format!("write `{name} = {{ values = [false, true], passes = [\"main\"] }}`"));
+                        }
+                        continue;
+                    };
+                    let passes = match passes {
+                        None => None,
+                        Some(p) => match self.axis_passes(p, name, material_passes) {
+                            Some(p) => Some(p),
+                            None => continue,
+                        },
+                    };
+                    (values, passes)
+                }
+                _ => (value, None),
+            };
+            let DeValue::Array(items) = values_value.get_ref() else {
                 self.error(
-                    value.span(),
-                    format!("axis `{name}` must be an array of values, found {}", value.get_ref().type_str()),
+                    values_value.span(),
+                    format!("axis `{name}` must be an array of values, found {}", values_value.get_ref().type_str()),
                 )
                 .hint = Some("write `[false, true]` for a switch or `[\"a\", \"b\"]` for a choice".into());
                 continue;
             };
             if items.is_empty() {
-                self.error(value.span(), format!("axis `{name}` has no values")).hint =
+                self.error(values_value.span(), format!("axis `{name}` has no values")).hint =
                     Some("an axis needs at least one value; remove it if it has none".into());
                 continue;
             }
@@ -432,10 +468,42 @@ impl Cx {
                 }
             }
             if ok {
-                axes.push(Axis { name: name.to_string(), values, span: key.span().start..value.span().end });
+                axes.push(Axis { name: name.to_string(), values, passes, span: key.span().start..value.span().end });
             }
         }
         axes
+    }
+
+    fn axis_passes(&mut self, value: &Spanned<DeValue>, axis: &str, material_passes: &[Pass]) -> Option<Vec<Pass>> {
+        let DeValue::Array(items) = value.get_ref() else {
+            self.error(value.span(), format!("`passes` of axis `{axis}` must be an array of pass names"));
+            return None;
+        };
+        let mut out = Vec::new();
+        for item in items.iter() {
+            let s = self.string(item, "passes[]")?;
+            match Pass::parse(s).filter(|p| material_passes.contains(p)) {
+                Some(p) if !out.contains(&p) => out.push(p),
+                Some(_) => {
+                    self.error(item.span(), format!("pass `{s}` is listed twice"));
+                    return None;
+                }
+                None => {
+                    self.error(
+                        item.span(),
+                        format!("axis `{axis}` names pass `{s}`, which the material does not have"),
+                    )
+                    .hint = Some(format!("the material's passes: {}", pass_names(material_passes)));
+                    return None;
+                }
+            }
+        }
+        if out.is_empty() {
+            self.error(value.span(), format!("axis `{axis}` applies to no pass")).hint =
+                Some("list the passes whose shaders depend on it, or remove the axis".into());
+            return None;
+        }
+        Some(out)
     }
 
     fn exclusions(&mut self, entry: Entry, axes: &[Axis], passes: &[Pass]) -> Vec<Exclusion> {
@@ -521,6 +589,26 @@ impl Cx {
                 constraints.push((index, matched));
             }
             constraints.sort_by_key(|c| c.0);
+            if let Some(ps) = &rule_passes {
+                for (axis, _) in &constraints {
+                    if let Some(p) = ps.iter().find(|p| !axes[*axis].applies_to(**p)) {
+                        self.error(
+                            item.span(),
+                            format!(
+                                "this exclusion names axis `{}`, which does not apply to pass `{}`",
+                                axes[*axis].name,
+                                p.name()
+                            ),
+                        )
+                        .hint = Some(format!(
+                            "pass `{}` has no permutations along `{}`: drop the axis from the rule",
+                            p.name(),
+                            axes[*axis].name
+                        ));
+                        ok = false;
+                    }
+                }
+            }
             if ok {
                 out.push(Exclusion { passes: rule_passes, constraints, span: item.span() });
             }

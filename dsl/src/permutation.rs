@@ -11,7 +11,8 @@ use crate::material::{AxisValue, Exclusion, Material, Pass};
 /// More rules than this in one pass and inclusion–exclusion would cost too much to run.
 pub const MAX_EXCLUSIONS_PER_PASS: usize = 20;
 
-/// One permutation: a material, a pass, and one value index per axis.
+/// One permutation: a material, a pass, and one value index per axis. Axes that do not apply
+/// to the pass hold index 0 and take no part in the key, the defines or the manifest.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Permutation {
     pub pass: Pass,
@@ -21,17 +22,24 @@ pub struct Permutation {
 
 impl Permutation {
     pub fn key(&self, material: &Material) -> PermutationKey {
-        let texts = self.value_texts(material);
-        PermutationKey::new(
-            &material.name,
-            self.pass.name(),
-            material.axes.iter().zip(&texts).map(|(a, v)| (a.name.as_str(), v.as_str())),
-        )
+        let live = self.live_axes(material);
+        PermutationKey::new(&material.name, self.pass.name(), live.iter().map(|(a, v)| (*a, v.as_str())))
     }
 
-    /// `(axis, value)` as text, in axis order.
-    pub fn value_texts(&self, material: &Material) -> Vec<String> {
-        material.axes.iter().zip(&self.values).map(|(a, &i)| a.values[i].as_text()).collect()
+    /// `(axis, value)` of the axes that apply to this permutation's pass, in axis order.
+    pub fn live_axes<'m>(&self, material: &'m Material) -> Vec<(&'m str, String)> {
+        material
+            .axes
+            .iter()
+            .zip(&self.values)
+            .filter(|(a, _)| a.applies_to(self.pass))
+            .map(|(a, &i)| (a.name.as_str(), a.values[i].as_text()))
+            .collect()
+    }
+
+    /// Whether axis `axis` applies to this permutation's pass.
+    pub fn is_live(&self, material: &Material, axis: usize) -> bool {
+        material.axes[axis].applies_to(self.pass)
     }
 
     pub fn value(&self, material: &Material, axis: usize) -> AxisValue {
@@ -51,19 +59,27 @@ pub struct PermutationCount {
     pub excluded: u64,
 }
 
-fn rule_applies(rule: &Exclusion, pass: Pass) -> bool {
+/// A rule applies to a pass when it names the pass (or no pass) and every axis it constrains
+/// varies in that pass.
+fn rule_applies(material: &Material, rule: &Exclusion, pass: Pass) -> bool {
     rule.passes.as_ref().is_none_or(|ps| ps.contains(&pass))
+        && rule.constraints.iter().all(|(axis, _)| material.axes[*axis].applies_to(pass))
+}
+
+/// The number of values each axis has in a pass: 1 where it does not apply.
+fn pass_sizes(material: &Material, pass: Pass) -> Vec<usize> {
+    material.axes.iter().map(|a| if a.applies_to(pass) { a.values.len() } else { 1 }).collect()
 }
 
 /// Count without enumerating. Errors only when a pass has more rules than inclusion–exclusion
 /// can afford.
 pub fn count(material: &Material) -> Result<PermutationCount, Box<Diagnostic>> {
-    let sizes: Vec<u64> = material.axes.iter().map(|a| a.values.len() as u64).collect();
-    let full: u64 = sizes.iter().try_fold(1u64, |acc, &s| acc.checked_mul(s)).unwrap_or(u64::MAX);
     let mut per_pass = Vec::new();
     let mut excluded_total = 0u64;
     for &pass in &material.passes {
-        let rules: Vec<&Exclusion> = material.exclusions.iter().filter(|r| rule_applies(r, pass)).collect();
+        let sizes: Vec<u64> = pass_sizes(material, pass).into_iter().map(|s| s as u64).collect();
+        let full: u64 = sizes.iter().try_fold(1u64, |acc, &s| acc.checked_mul(s)).unwrap_or(u64::MAX);
+        let rules: Vec<&Exclusion> = material.exclusions.iter().filter(|r| rule_applies(material, r, pass)).collect();
         if rules.len() > MAX_EXCLUSIONS_PER_PASS {
             return Err(Box::new(
                 Diagnostic::at(&material.file, rules[MAX_EXCLUSIONS_PER_PASS].span.clone(), format!(
@@ -125,10 +141,10 @@ fn union_size(rules: &[&Exclusion], sizes: &[u64]) -> u64 {
 /// Every permutation of a material, pass by pass, axes varying last-fastest. Call [`count`]
 /// and check the budget first.
 pub fn enumerate(material: &Material) -> Vec<Permutation> {
-    let sizes: Vec<usize> = material.axes.iter().map(|a| a.values.len()).collect();
     let mut out = Vec::new();
     for &pass in &material.passes {
-        let rules: Vec<&Exclusion> = material.exclusions.iter().filter(|r| rule_applies(r, pass)).collect();
+        let sizes = pass_sizes(material, pass);
+        let rules: Vec<&Exclusion> = material.exclusions.iter().filter(|r| rule_applies(material, r, pass)).collect();
         let mut values = vec![0usize; sizes.len()];
         'combos: loop {
             let excluded = rules.iter().any(|r| r.constraints.iter().all(|(axis, vals)| vals.contains(&values[*axis])));
@@ -218,6 +234,25 @@ mod tests {
         assert_eq!(c.per_pass[0].1, 7);
         // depth adds the c = q rule: 12 - |A ∪ B ∪ C| = 12 - (4 + 2 + 6 - 1 - 2 - 2 + 1) = 4
         assert_eq!(c.per_pass[1].1, 4);
+    }
+
+    #[test]
+    fn axes_that_skip_a_pass_do_not_multiply_it() {
+        let text = format!(
+            "{BASE}[features]\na = {{ values = [\"x\", \"y\", \"z\"], passes = [\"main\"] }}\nb = [false, true]\n\
+             [[exclude]]\na = \"x\"\nb = true\n"
+        );
+        let m = material(&text);
+        let c = count(&m).unwrap();
+        // main: 3 × 2 − 1 excluded; depth: only b varies, and the rule names `a`, so it skips depth.
+        assert_eq!(c.per_pass, vec![("main".to_string(), 5), ("depth".to_string(), 2)]);
+        let e = enumerate(&m);
+        assert_eq!(e.len(), 7);
+        let depth_keys: std::collections::HashSet<_> =
+            e.iter().filter(|p| p.pass == Pass::Depth).map(|p| p.key(&m)).collect();
+        assert_eq!(depth_keys.len(), 2);
+        let depth = e.iter().find(|p| p.pass == Pass::Depth).unwrap();
+        assert_eq!(depth.live_axes(&m), vec![("b", "false".to_string())]);
     }
 
     #[test]
