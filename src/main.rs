@@ -82,6 +82,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Bake a scene's lightmaps (RGBS HDR and two-channel lightning) on the CPU.
+    Bake {
+        /// The scene file, or the folder holding its `scene.toml`.
+        scene: PathBuf,
+        /// Bake threads (default: all cores); the output is the same for any number.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Ambient-occlusion rays per texel.
+        #[arg(long, default_value_t = 32)]
+        ao_rays: u32,
+    },
     /// Write the generated GLSL of every permutation, for review.
     Snapshot {
         #[command(flatten)]
@@ -245,15 +256,26 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Bake { scene, jobs, ao_rays } => {
+            let path = if scene.is_dir() { scene.join("scene.toml") } else { scene };
+            let scene = downpour_dsl::scene_parse::load_scene(&path)?;
+            let started = std::time::Instant::now();
+            let options = downpour_assets::bake::BakeOptions { threads: jobs, ao_rays };
+            let report = downpour_assets::bake::bake_scene(&scene, &options)?;
+            eprintln!(
+                "baked {} objects ({} texels) of {} in {:.2} s: {} files",
+                scene.objects.len(),
+                report.texels,
+                path.display(),
+                started.elapsed().as_secs_f64(),
+                report.files.len()
+            );
+            Ok(())
+        }
         Command::Snapshot { library, out, flatten } => {
             let lib = build::load_library(&library.paths())?;
             let plan = build::plan(lib, u64::MAX)?;
-            let mut files = build::snapshot_files(&plan);
-            if flatten {
-                for (rel, text) in &mut files {
-                    *text = plan.library.includes.flatten(text, rel);
-                }
-            }
+            let files = if flatten { build::flattened_files(&plan, true) } else { build::snapshot_files(&plan) };
             write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
             eprintln!("wrote {} generated sources to {}", files.len(), out.display());
             Ok(())

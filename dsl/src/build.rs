@@ -262,7 +262,7 @@ pub fn compile(
     for p in &plan.permutations {
         for s in &p.stages {
             stage_sources += 1;
-            let key = cache_key(s.stage, &s.body, &s.includes, &plan.library.includes);
+            let key = cache_key(s.stage, &s.body, &s.includes);
             unique.entry(*key.as_bytes()).or_insert((s, p.material));
         }
     }
@@ -285,7 +285,8 @@ pub fn compile(
                     }
                     None => {
                         let file = plan.library.materials[*material].file.clone();
-                        let r = compile_glsl(&stage.body, stage.stage, &plan.library.includes, &[file]);
+                        let r =
+                            compile_glsl(&stage.body, stage.stage, &plan.library.includes, &stage.includes, &[file]);
                         if let (Ok(words), Some(c)) = (&r, cache) {
                             let _ = c.put(&key, words);
                         }
@@ -384,7 +385,7 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
         });
         let mut stages = Vec::new();
         for s in &p.stages {
-            let key = cache_key(s.stage, &s.body, &s.includes, &lib.includes);
+            let key = cache_key(s.stage, &s.body, &s.includes);
             let words = &compiled.modules[&key];
             let source_hash = blake3::hash(s.body.as_bytes());
             sources.insert(*source_hash.as_bytes());
@@ -477,17 +478,39 @@ pub fn build_library(library: Library, options: &BuildOptions) -> Result<BuildRe
     })
 }
 
-/// The generated sources of a plan, as `(relative path, text)`: `material/key.pass.stage`.
+/// The file name of a stage in snapshots: `material/pass.values.ext`.
+fn snapshot_name(plan: &Plan, p: &PlannedPermutation, s: &GeneratedStage) -> String {
+    let m = &plan.library.materials[p.material];
+    let slug = p.permutation.live_axes(m).into_iter().map(|(_, v)| v).collect::<Vec<_>>().join("-");
+    let slug = if slug.is_empty() { "default".to_string() } else { slug };
+    format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension())
+}
+
+/// The generated sources of a plan, as `(relative path, text)`: `material/pass.values.stage`.
 pub fn snapshot_files(plan: &Plan) -> Vec<(String, String)> {
     let mut out: Vec<(String, String)> = plan
         .permutations
         .iter()
+        .flat_map(|p| p.stages.iter().map(move |s| (snapshot_name(plan, p, s), s.source())))
+        .collect();
+    out.sort();
+    out
+}
+
+/// Like [`snapshot_files`], with each stage's (pruned) include modules inlined, so every file
+/// compiles on its own. With `pruned = false`, the whole modules are inlined instead.
+pub fn flattened_files(plan: &Plan, pruned: bool) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = plan
+        .permutations
+        .iter()
         .flat_map(|p| {
-            let m = &plan.library.materials[p.material];
-            let slug = p.permutation.live_axes(m).into_iter().map(|(_, v)| v).collect::<Vec<_>>().join("-");
-            let slug = if slug.is_empty() { "default".to_string() } else { slug };
-            p.stages.iter().map(move |s: &GeneratedStage| {
-                (format!("{}/{}.{}.{}", m.name, p.permutation.pass.name(), slug, s.stage.extension()), s.source())
+            p.stages.iter().map(move |s| {
+                let name = snapshot_name(plan, p, s);
+                let text_of = |module: &str| {
+                    pruned.then(|| s.includes.iter().find(|i| i.name == module).map(|i| i.text.clone())).flatten()
+                };
+                let flat = plan.library.includes.flatten(&s.source(), &name, &text_of);
+                (name, flat)
             })
         })
         .collect();

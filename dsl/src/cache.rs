@@ -6,16 +6,17 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use crate::codegen::Included;
 use crate::compile::COMPILER_ID;
-use crate::includes::IncludeLibrary;
 use crate::material::Stage;
 use crate::pack::write_atomic;
 
 const ENTRY_MAGIC: &[u8; 8] = b"DPSPV001";
 const SPIRV_MAGIC: u32 = 0x0723_0203;
 
-/// The cache key of one generated stage.
-pub fn cache_key(stage: Stage, source: &str, includes: &[String], library: &IncludeLibrary) -> blake3::Hash {
+/// The cache key of one generated stage: its body and the (pruned) text of every module it
+/// includes.
+pub fn cache_key(stage: Stage, source: &str, includes: &[Included]) -> blake3::Hash {
     let mut h = blake3::Hasher::new();
     h.update(COMPILER_ID.as_bytes());
     h.update(&[0]);
@@ -24,11 +25,9 @@ pub fn cache_key(stage: Stage, source: &str, includes: &[String], library: &Incl
     h.update(source.as_bytes());
     for inc in includes {
         h.update(&[0]);
-        h.update(inc.as_bytes());
+        h.update(inc.name.as_bytes());
         h.update(&[0]);
-        if let Some(m) = library.get(inc) {
-            h.update(m.file.text.as_bytes());
-        }
+        h.update(inc.text.as_bytes());
     }
     h.finalize()
 }

@@ -34,8 +34,19 @@ pub struct GeneratedStage {
     pub header: String,
     /// What is compiled: everything from `#version` on.
     pub body: String,
-    /// Include modules reached, dependencies first.
-    pub includes: Vec<String>,
+    /// Include modules reached, dependencies first, each pruned to the functions this stage
+    /// reaches (see [`crate::prune`]).
+    pub includes: Vec<Included>,
+}
+
+/// One include module as a stage sees it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Included {
+    pub name: String,
+    /// The module's text with unreachable functions blanked out.
+    pub text: String,
+    pub functions_kept: usize,
+    pub functions_total: usize,
 }
 
 impl GeneratedStage {
@@ -45,10 +56,7 @@ impl GeneratedStage {
     }
 }
 
-/// The identifiers that appear in a text (GLSL tokens, comments included: cheap and safe).
-fn identifiers(text: &str) -> HashSet<&str> {
-    text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).filter(|t| !t.is_empty()).collect()
-}
+use crate::prune::identifiers;
 
 /// Generate every stage of a permutation.
 pub fn generate(material: &Material, perm: &Permutation, library: &IncludeLibrary) -> Vec<GeneratedStage> {
@@ -73,10 +81,10 @@ pub fn generate_stage(
 ) -> GeneratedStage {
     let block = block_for(material, perm.pass, stage);
     let uses: Vec<String> = block.map(|b| b.uses.iter().map(|u| u.0.clone()).collect()).unwrap_or_default();
-    let includes = library.closure(&uses);
+    let include_names = library.closure(&uses);
     let key = perm.key(material);
-    let mut referenced: HashSet<&str> = block.map(|b| identifiers(&b.code)).unwrap_or_default();
-    for inc in &includes {
+    let mut referenced: HashSet<String> = block.map(|b| identifiers(&b.code)).unwrap_or_default();
+    for inc in &include_names {
         if let Some(m) = library.get(inc) {
             referenced.extend(identifiers(&m.file.text));
         }
@@ -86,11 +94,11 @@ pub fn generate_stage(
         .iter()
         .map(|a| {
             let name = a.macro_name();
-            referenced.contains(name.as_str())
+            referenced.contains(&name)
                 || (!a.is_bool()
                     && a.values
                         .iter()
-                        .any(|v| referenced.contains(format!("{name}_{}", v.as_text().to_ascii_uppercase()).as_str())))
+                        .any(|v| referenced.contains(&format!("{name}_{}", v.as_text().to_ascii_uppercase()))))
         })
         .collect();
 
@@ -107,9 +115,6 @@ pub fn generate_stage(
             (true, true) => String::new(),
         };
         let _ = writeln!(h, "// axis {} = {value}{note}", axis.name);
-    }
-    for inc in &includes {
-        let _ = writeln!(h, "// include {inc} {}", library.content_hash(inc));
     }
     let mut s = String::with_capacity(8 * 1024);
 
@@ -179,7 +184,37 @@ pub fn generate_stage(
 
     // 8. main().
     s.push_str(&main_for(material, perm.pass, stage, block.is_some()));
+    let includes = prune_includes(&s, &include_names, library);
+    for inc in &includes {
+        let _ = writeln!(
+            h,
+            "// include {} {} ({} of {} functions)",
+            inc.name,
+            library.content_hash(&inc.name),
+            inc.functions_kept,
+            inc.functions_total
+        );
+    }
     GeneratedStage { stage, header: h, body: s, includes }
+}
+
+/// Prune each reached module to the functions the stage's own code reaches.
+fn prune_includes(body: &str, names: &[String], library: &IncludeLibrary) -> Vec<Included> {
+    let texts: Vec<&str> = names.iter().filter_map(|n| library.get(n)).map(|m| m.file.text.as_str()).collect();
+    let keep = crate::prune::reachable(body, &texts);
+    names
+        .iter()
+        .zip(&texts)
+        .map(|(name, text)| {
+            let all = crate::prune::functions(text);
+            Included {
+                name: name.clone(),
+                text: crate::prune::prune(text, &keep),
+                functions_kept: all.iter().filter(|f| keep.contains(&f.name)).count(),
+                functions_total: all.len(),
+            }
+        })
+        .collect()
 }
 
 fn write_bindings(s: &mut String, material: &Material, pass: Pass) {

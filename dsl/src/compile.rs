@@ -13,6 +13,7 @@ use glslang::{
     Target, VulkanVersion,
 };
 
+use crate::codegen::Included;
 use crate::diagnostic::{Diagnostic, Diagnostics, SourceFile};
 use crate::includes::IncludeLibrary;
 use crate::material::Stage;
@@ -26,14 +27,17 @@ pub const COMPILER_ID: &str = concat!(
 
 struct LibraryIncluder<'a> {
     library: &'a IncludeLibrary,
+    /// The stage's pruned modules.
+    modules: &'a [Included],
     seen: HashSet<String>,
 }
 
 impl IncludeHandler for LibraryIncluder<'_> {
     fn include(&mut self, _ty: IncludeType, header: &str, _includer: &str, _depth: usize) -> Option<IncludeResult> {
         let module = self.library.resolve(header)?;
+        let pruned = self.modules.iter().find(|m| m.name == module.name)?;
         // Each module once per shader: a second `#include` of it expands to nothing.
-        let data = if self.seen.insert(module.name.clone()) { module.file.text.clone() } else { String::new() };
+        let data = if self.seen.insert(module.name.clone()) { pruned.text.clone() } else { String::new() };
         Some(IncludeResult { name: module.file.name.clone(), data })
     }
 }
@@ -52,6 +56,7 @@ pub fn compile_glsl(
     source: &str,
     stage: Stage,
     library: &IncludeLibrary,
+    modules: &[Included],
     files: &[Arc<SourceFile>],
 ) -> Result<Vec<u32>, Diagnostics> {
     let Some(compiler) = Compiler::acquire() else {
@@ -64,7 +69,7 @@ pub fn compile_glsl(
         version_profile: None,
         messages: ShaderMessage::DEFAULT | ShaderMessage::VULKAN_RULES | ShaderMessage::SPV_RULES,
     };
-    let mut includer = LibraryIncluder { library, seen: HashSet::new() };
+    let mut includer = LibraryIncluder { library, modules, seen: HashSet::new() };
     let input =
         ShaderInput::new(&source, glslang_stage(stage), &options, None::<&[(&str, Option<&str>)]>, Some(&mut includer))
             .map_err(|e| Diagnostics::from(Diagnostic::plain(format!("glslang rejected the shader input: {e}"))))?;

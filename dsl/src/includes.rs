@@ -122,14 +122,23 @@ impl IncludeLibrary {
 
     /// The source with every `#include` replaced by the module's text (each module once, with
     /// `#line` directives), as a standalone compiler that knows nothing of the library needs it.
-    pub fn flatten(&self, source: &str, name: &str) -> String {
+    /// `text_of` gives the text to inline for a module (the pruned text of a stage), or `None`
+    /// for the library's own.
+    pub fn flatten(&self, source: &str, name: &str, text_of: &dyn Fn(&str) -> Option<String>) -> String {
         let mut out = String::with_capacity(source.len() * 2);
         let mut seen = HashSet::new();
-        self.flatten_into(source, name, &mut seen, &mut out);
+        self.flatten_into(source, name, text_of, &mut seen, &mut out);
         out
     }
 
-    fn flatten_into(&self, text: &str, name: &str, seen: &mut HashSet<String>, out: &mut String) {
+    fn flatten_into(
+        &self,
+        text: &str,
+        name: &str,
+        text_of: &dyn Fn(&str) -> Option<String>,
+        seen: &mut HashSet<String>,
+        out: &mut String,
+    ) {
         for (i, line) in text.lines().enumerate() {
             let target = line
                 .trim_start()
@@ -141,7 +150,8 @@ impl IncludeLibrary {
                 Some(module) => {
                     if seen.insert(module.name.clone()) {
                         out.push_str(&format!("#line 1 \"{}\"\n", module.file.name));
-                        self.flatten_into(&module.file.text, &module.file.name, seen, out);
+                        let text = text_of(&module.name).unwrap_or_else(|| module.file.text.clone());
+                        self.flatten_into(&text, &module.file.name, text_of, seen, out);
                         out.push_str(&format!("#line {} \"{name}\"\n", i + 2));
                     } else {
                         // Already expanded: keep the line so the numbering stays right.
@@ -356,8 +366,11 @@ mod tests {
     #[test]
     fn flatten_inlines_each_module_once_with_line_directives() {
         let lib = library(&[("math.glsl", "float m;\n"), ("fog.glsl", "#include \"math.glsl\"\nfloat f;\n")]).unwrap();
-        let flat =
-            lib.flatten("#version 450\n#include \"fog.glsl\"\n#include \"math.glsl\"\nvoid main() {}\n", "top.frag");
+        let flat = lib.flatten(
+            "#version 450\n#include \"fog.glsl\"\n#include \"math.glsl\"\nvoid main() {}\n",
+            "top.frag",
+            &|_| None,
+        );
         assert_eq!(
             flat,
             "#version 450\n#line 1 \"includes/fog.glsl\"\n#line 1 \"includes/math.glsl\"\nfloat m;\n#line 2 \"includes/fog.glsl\"\nfloat f;\n#line 3 \"top.frag\"\n\nvoid main() {}\n"

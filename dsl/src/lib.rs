@@ -25,9 +25,11 @@ pub mod key;
 pub mod layout;
 pub mod material;
 pub mod pack;
-pub mod scene;
 pub mod parse;
 pub mod permutation;
+pub mod prune;
+pub mod scene;
+pub mod scene_parse;
 
 pub use diagnostic::{Diagnostic, Diagnostics, SourceFile};
 pub use key::PermutationKey;

@@ -67,8 +67,26 @@ pub struct SceneObject {
     pub params: Vec<(String, ParamOverride)>,
     /// Whether the object casts shadows into the shadow map.
     pub casts_shadow: bool,
-    /// Span of the object's table in the scene file.
+    /// Span of the object's `[[objects]]` header in the scene file.
     pub span: Range<usize>,
+    /// Spans of the object's values, for diagnostics about them.
+    pub spans: ObjectSpans,
+}
+
+/// Where the values of one `[[objects]]` table are in the scene file, so a later check (the
+/// material library, files on disk) can point at the value, not only at the table.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ObjectSpans {
+    pub mesh: Range<usize>,
+    pub material: Range<usize>,
+    pub lightmap: Option<Range<usize>>,
+    pub lightning_lightmap: Option<Range<usize>>,
+    /// One per entry of `features`, `key = value`.
+    pub features: Vec<Range<usize>>,
+    /// One per entry of `switchable`.
+    pub switchable: Vec<Range<usize>>,
+    /// One per entry of `params`, `key = value`.
+    pub params: Vec<Range<usize>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,6 +101,10 @@ pub struct Light {
     pub kind: LightKind,
     /// Exactly one light of a scene casts shadows (the chapter's single shadow map).
     pub casts_shadow: bool,
+    /// Whether the light is baked into the lightmaps (`downpour bake`). A baked light is
+    /// static: the runtime must not also light with it, or it counts twice. Defaults to
+    /// `!casts_shadow`: the shadow light is dynamic, the others are baked.
+    pub bake: bool,
     pub position: [f32; 3],
     /// Direction the light travels (directional and spot).
     pub direction: [f32; 3],
@@ -93,6 +115,7 @@ pub struct Light {
     pub radius: f32,
     /// Spot cone half-angle in degrees.
     pub cone: f32,
+    /// Span of the light's `[[lights]]` header in the scene file.
     pub span: Range<usize>,
 }
 
