@@ -49,9 +49,13 @@ enum Command {
     Build {
         #[command(flatten)]
         library: LibraryArgs,
-        /// Where to write the pack.
-        #[arg(long, default_value = "target/downpour/library.pack")]
-        out: PathBuf,
+        /// Where to write the pack (default: target/downpour/library.pack, or
+        /// target/downpour/<scene>.pack with --scene).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Build only the permutations this scene can reach.
+        #[arg(long)]
+        scene: Option<PathBuf>,
         /// Compile threads (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
@@ -93,6 +97,37 @@ enum Command {
         #[arg(long, default_value_t = 32)]
         ao_rays: u32,
     },
+    /// Render a scene headless to PNG frames and a report (JSON and Markdown).
+    Render {
+        /// The scene file, or the folder holding its `scene.toml`.
+        scene: PathBuf,
+        /// Shader pack to use; without it the library is built first.
+        #[arg(long)]
+        pack: Option<PathBuf>,
+        #[command(flatten)]
+        library: LibraryArgs,
+        /// Frames to render (default: the scene's).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Output size WIDTHxHEIGHT (default: the scene's resolution).
+        #[arg(long)]
+        size: Option<String>,
+        /// Folder for frame_NNNN.png, report.json and report.md.
+        #[arg(long, default_value = "target/downpour/render")]
+        out: PathBuf,
+        /// Device index or name substring (see `downpour devices`).
+        #[arg(long)]
+        device: Option<String>,
+        /// Enable the Khronos validation layer; any message fails the render.
+        #[arg(long)]
+        validate: bool,
+    },
+    /// List the Vulkan devices.
+    Devices {
+        /// Load the validation layer too (checks that it is installed).
+        #[arg(long)]
+        validate: bool,
+    },
     /// Write the generated GLSL of every permutation, for review.
     Snapshot {
         #[command(flatten)]
@@ -105,6 +140,8 @@ enum Command {
         flatten: bool,
     },
 }
+
+mod render_cmd;
 
 enum Failure {
     User(Diagnostics),
@@ -136,7 +173,12 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Command::Build { library, out, jobs, cache, no_cache, pack_budget, json } => {
+        Command::Build { library, out, scene, jobs, cache, no_cache, pack_budget, json } => {
+            let scene = scene.map(|p| downpour_dsl::scene_parse::load_scene(&p)).transpose()?;
+            let out = out.unwrap_or_else(|| match &scene {
+                Some(s) => PathBuf::from(format!("target/downpour/{}.pack", s.name)),
+                None => PathBuf::from("target/downpour/library.pack"),
+            });
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
             let bar = std::io::stderr().is_terminal().then(|| {
                 let bar = indicatif::ProgressBar::new(0);
@@ -162,7 +204,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 pack_budget,
                 progress: &progress,
             };
-            let report = build::build_pack(&library.paths(), &options);
+            let report = match &scene {
+                Some(scene) => build::build_scene_pack(&library.paths(), scene, &options),
+                None => build::build_pack(&library.paths(), &options),
+            };
             if let Some(b) = &bar {
                 b.finish_and_clear();
             }
@@ -272,6 +317,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
+        Command::Render { scene, pack, library, frames, size, out, device, validate } => {
+            render_cmd::render(render_cmd::RenderArgs {
+                scene,
+                pack,
+                materials: library.materials,
+                includes: library.includes,
+                frames,
+                size,
+                out,
+                device,
+                validate,
+            })
+        }
+        Command::Devices { validate } => render_cmd::devices(validate),
         Command::Snapshot { library, out, flatten } => {
             let lib = build::load_library(&library.paths())?;
             let plan = build::plan(lib, u64::MAX)?;

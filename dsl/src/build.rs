@@ -24,6 +24,7 @@ use crate::material::Material;
 use crate::pack::{AxisEntry, Manifest, MaterialEntry, Pack, PackStats, PermutationEntry, StageEntry, FORMAT_VERSION};
 use crate::parse::parse_material;
 use crate::permutation::{check_budget, count, enumerate, Permutation, PermutationCount};
+use crate::scene::Scene;
 
 /// Default budget of a whole pack.
 pub const DEFAULT_PACK_BUDGET: u64 = 1000;
@@ -201,6 +202,8 @@ pub struct PlannedPermutation {
     pub permutation: Permutation,
     pub key: PermutationKey,
     pub stages: Vec<GeneratedStage>,
+    /// Why a scene build includes it (empty for a whole-library build).
+    pub reasons: Vec<String>,
 }
 
 /// Everything a build will compile, generated but not yet compiled.
@@ -214,21 +217,78 @@ pub struct Plan {
 /// Count, check budgets, enumerate and generate.
 pub fn plan(library: Library, pack_budget: u64) -> Result<Plan, Diagnostics> {
     let count = count_library(&library, pack_budget)?;
-    let jobs: Vec<(usize, Permutation)> =
-        library.materials.iter().enumerate().flat_map(|(i, m)| enumerate(m).into_iter().map(move |p| (i, p))).collect();
+    let jobs: Vec<(usize, Permutation, Vec<String>)> = library
+        .materials
+        .iter()
+        .enumerate()
+        .flat_map(|(i, m)| enumerate(m).into_iter().map(move |p| (i, p, Vec::new())))
+        .collect();
+    Ok(generate_plan(library, count, jobs))
+}
+
+/// Plan only the permutations a scene can reach (see [`crate::reach`]), each with its reasons.
+pub fn plan_for_scene(library: Library, scene: &Scene, pack_budget: u64) -> Result<Plan, Diagnostics> {
+    crate::scene_parse::check_against_library(scene, &library)?;
+    let needed = crate::reach::reachable(scene, &library)?;
+    if needed.len() as u64 > pack_budget {
+        return Err(Diagnostic::plain(format!(
+            "scene `{}` needs {} permutations, over the pack budget of {pack_budget}",
+            scene.name,
+            needed.len()
+        ))
+        .with_hint("make fewer axes switchable, or raise --pack-budget")
+        .into());
+    }
+    let mut materials: Vec<(String, PermutationCount)> = Vec::new();
+    for n in &needed {
+        let m = &library.materials[n.material];
+        let pos = match materials.iter().position(|(name, _)| *name == m.name) {
+            Some(p) => p,
+            None => {
+                materials.push((
+                    m.name.clone(),
+                    PermutationCount {
+                        total: 0,
+                        per_pass: m.passes.iter().map(|p| (p.name().to_string(), 0)).collect(),
+                        per_axis: m.axes.iter().map(|a| (a.name.clone(), a.values.len() as u64)).collect(),
+                        excluded: 0,
+                    },
+                ));
+                materials.len() - 1
+            }
+        };
+        let c = &mut materials[pos].1;
+        c.total += 1;
+        if let Some(pp) = c.per_pass.iter_mut().find(|(p, _)| p == n.permutation.pass.name()) {
+            pp.1 += 1;
+        }
+    }
+    for (_, c) in &mut materials {
+        c.per_pass.retain(|(_, n)| *n > 0);
+    }
+    let count = LibraryCount { total: needed.len() as u64, materials };
+    let jobs = needed
+        .into_iter()
+        .map(|n| (n.material, n.permutation, n.reasons.iter().map(|r| r.describe()).collect()))
+        .collect();
+    Ok(generate_plan(library, count, jobs))
+}
+
+fn generate_plan(library: Library, count: LibraryCount, jobs: Vec<(usize, Permutation, Vec<String>)>) -> Plan {
     let permutations = jobs
         .into_par_iter()
-        .map(|(i, p)| {
+        .map(|(i, p, reasons)| {
             let m = &library.materials[i];
             PlannedPermutation {
                 material: i,
                 key: p.key(m),
                 stages: generate(m, &p, &library.includes),
                 permutation: p,
+                reasons,
             }
         })
         .collect();
-    Ok(Plan { library, count, permutations })
+    Plan { library, count, permutations }
 }
 
 /// Counters of one compile.
@@ -329,11 +389,12 @@ pub fn compile(
 /// Assemble the pack: deduplicate SPIR-V, sort the manifest, record reflection and counts.
 pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
     let lib = &plan.library;
-    let materials: Vec<MaterialEntry> = lib
+    let materials: Vec<MaterialEntry> = plan
+        .count
         .materials
         .iter()
-        .zip(&plan.count.materials)
-        .map(|(m, (_, c))| MaterialEntry {
+        .filter_map(|(name, c)| lib.materials.iter().find(|m| m.name == *name).map(|m| (m, c)))
+        .map(|(m, c)| MaterialEntry {
             name: m.name.clone(),
             file: m.file.name.clone(),
             domain: m.domain.name().into(),
@@ -409,6 +470,7 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             axes: p.permutation.live_axes(m).into_iter().map(|(a, v)| (a.to_string(), v)).collect(),
             stages,
             layout,
+            reasons: p.reasons.clone(),
         });
     }
     stats.unique_sources = sources.len() as u64;
@@ -458,6 +520,22 @@ pub fn build_pack(paths: &LibraryPaths, options: &BuildOptions) -> Result<BuildR
 /// Plan, compile and write a loaded library.
 pub fn build_library(library: Library, options: &BuildOptions) -> Result<BuildReport, Diagnostics> {
     let plan = plan(library, options.pack_budget)?;
+    build_plan(plan, options)
+}
+
+/// Build only what a scene can reach.
+pub fn build_scene_pack(
+    paths: &LibraryPaths,
+    scene: &Scene,
+    options: &BuildOptions,
+) -> Result<BuildReport, Diagnostics> {
+    let library = load_library(paths)?;
+    let plan = plan_for_scene(library, scene, options.pack_budget)?;
+    build_plan(plan, options)
+}
+
+/// Compile and write a plan.
+pub fn build_plan(plan: Plan, options: &BuildOptions) -> Result<BuildReport, Diagnostics> {
     let cache = options.cache.as_ref().map(Cache::new);
     let compiled = compile(&plan, cache.as_ref(), options.jobs, options.progress)?;
     let pack = assemble(&plan, &compiled);
@@ -469,7 +547,7 @@ pub fn build_library(library: Library, options: &BuildOptions) -> Result<BuildRe
         })?;
     }
     Ok(BuildReport {
-        materials: plan.library.materials.len(),
+        materials: plan.count.materials.len(),
         permutations: plan.permutations.len(),
         compile: compiled.stats,
         unique_modules: pack.manifest.stats.unique_modules,

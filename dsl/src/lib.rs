@@ -28,6 +28,7 @@ pub mod pack;
 pub mod parse;
 pub mod permutation;
 pub mod prune;
+pub mod reach;
 pub mod scene;
 pub mod scene_parse;
 

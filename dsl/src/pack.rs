@@ -76,6 +76,10 @@ pub struct PermutationEntry {
     pub stages: Vec<StageEntry>,
     /// Index into [`Manifest::layouts`]: the reflection of this permutation.
     pub layout: u32,
+    /// Why a scene build includes the permutation (`object street in pass main`); empty in a
+    /// whole-library pack.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reasons: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
