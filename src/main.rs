@@ -128,6 +128,19 @@ enum Command {
         #[arg(long)]
         validate: bool,
     },
+    /// Measure and write a numerics report to the book (`accuracy`: error against run time).
+    Report {
+        /// Which report: `accuracy`.
+        what: String,
+        #[command(flatten)]
+        library: LibraryArgs,
+        /// Folder the report and its plots are written to.
+        #[arg(long, default_value = "book/src/reports")]
+        out: PathBuf,
+        /// Run on the first device whose name contains this text (default: a GPU, else lavapipe).
+        #[arg(long)]
+        device: Option<String>,
+    },
     /// Write the generated GLSL of every permutation, for review.
     Snapshot {
         #[command(flatten)]
@@ -138,6 +151,12 @@ enum Command {
         /// Inline the include modules, so each file compiles on its own (`glslangValidator`).
         #[arg(long)]
         flatten: bool,
+        /// With --flatten: inline whole modules instead of the functions each stage reaches.
+        #[arg(long, requires = "flatten")]
+        whole_modules: bool,
+        /// Only the permutations this scene can reach.
+        #[arg(long)]
+        scene: Option<PathBuf>,
     },
 }
 
@@ -330,11 +349,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 validate,
             })
         }
+        Command::Report { what, library, out, device } => report(&what, &library, &out, device),
         Command::Devices { validate } => render_cmd::devices(validate),
-        Command::Snapshot { library, out, flatten } => {
+        Command::Snapshot { library, out, flatten, whole_modules, scene } => {
             let lib = build::load_library(&library.paths())?;
-            let plan = build::plan(lib, u64::MAX)?;
-            let files = if flatten { build::flattened_files(&plan, true) } else { build::snapshot_files(&plan) };
+            let plan = match scene {
+                Some(path) => build::plan_for_scene(lib, &downpour_dsl::scene_parse::load_scene(&path)?, u64::MAX)?,
+                None => build::plan(lib, u64::MAX)?,
+            };
+            let files = if flatten { build::flattened_files(&plan, !whole_modules) } else { build::snapshot_files(&plan) };
             write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
             eprintln!("wrote {} generated sources to {}", files.len(), out.display());
             Ok(())
@@ -359,4 +382,45 @@ fn write_snapshot(out: &Path, files: &[(String, String)]) -> std::io::Result<()>
         std::fs::remove_dir_all(out)?;
     }
     std::fs::rename(&tmp, out)
+}
+
+/// `downpour report accuracy`: builds the water materials' pack, then measures on the device.
+fn report(what: &str, library: &LibraryArgs, out: &Path, device: Option<String>) -> Result<(), Failure> {
+    if what != "accuracy" {
+        let message = format!("unknown report `{what}`; the reports are: accuracy");
+        return Err(Failure::User(downpour_dsl::Diagnostic::plain(message).into()));
+    }
+    let pack_path = PathBuf::from("target/downpour/report.pack");
+    let options = BuildOptions {
+        out: pack_path.clone(),
+        cache: Some(PathBuf::from("target/downpour/cache")),
+        jobs: std::thread::available_parallelism().map_or(2, |n| n.get()),
+        pack_budget: DEFAULT_PACK_BUDGET,
+        progress: &|_, _| {},
+    };
+    build::build_pack(&library.paths(), &options)?;
+    let pack = Pack::read(&pack_path).map_err(|e| Failure::Internal(e.into()))?;
+    let selector = device.map_or(downpour_runtime::DeviceSelector::Default, downpour_runtime::DeviceSelector::Name);
+    let mut command = String::from("downpour report accuracy");
+    for arg in std::env::args().skip(3) {
+        command.push(' ');
+        command.push_str(&arg);
+    }
+    let options = downpour_runtime::water::report::AccuracyOptions {
+        pack: std::sync::Arc::new(pack),
+        out_dir: out.to_owned(),
+        command,
+        device: downpour_runtime::DeviceOptions { selector, ..Default::default() },
+    };
+    let started = std::time::Instant::now();
+    match downpour_runtime::water::report::write_accuracy_report(&options) {
+        Ok(path) => {
+            eprintln!("wrote {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
+            Ok(())
+        }
+        Err(downpour_runtime::water::report::ReportError::Runtime(e)) => {
+            Err(Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))
+        }
+        Err(e) => Err(Failure::Internal(e.into())),
+    }
 }

@@ -16,6 +16,13 @@
 //! # Ok::<(), downpour_runtime::RuntimeError>(())
 //! ```
 
+pub mod frame_data;
+pub mod graph;
+pub mod math;
+pub mod passes;
+pub mod render;
+pub mod scene_gpu;
+pub mod shaders;
 pub mod vulkan;
 
 pub use vulkan::{

@@ -1,0 +1,413 @@
+//! The frame graph: passes declare the render targets they read and write, and the graph
+//! orders them, drops passes whose results nobody uses, creates only the targets the
+//! remaining passes touch, inserts the barriers between them, begins and ends dynamic
+//! rendering, and wraps every pass in GPU timestamps.
+//!
+//! Building a graph is declarative ([`GraphBuilder`]); the effect modules add their passes and
+//! targets, and the renderer records each pass's draws through the callback of
+//! [`FrameGraph::execute`]. Ordering follows the data: a pass that reads a target runs after
+//! the pass that last wrote it (in declaration order), and a pass that writes one runs after
+//! every earlier pass that read or wrote it, so ping-pong chains (the Kawase glow) keep their
+//! order. Each frame starts every target as [`Access::Nothing`] (its contents discarded):
+//! every target's first use in a frame must clear it or overwrite it entirely.
+
+use crate::vulkan::{
+    vk, Access, ColorAttachment, CommandRecorder, DepthAttachment, Device, GpuTimer, Image, ImageDesc, RenderingDesc,
+    Result, RuntimeError,
+};
+
+/// The size of a target, relative to the frame's output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TargetSize {
+    Full,
+    /// The output size divided by this in each dimension (at least one texel).
+    Divided(u32),
+    Fixed(u32, u32),
+}
+
+/// A render target a pass can declare.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TargetDesc {
+    pub name: &'static str,
+    pub format: vk::Format,
+    pub size: TargetSize,
+}
+
+impl TargetDesc {
+    pub fn new(name: &'static str, format: vk::Format, size: TargetSize) -> Self {
+        Self { name, format, size }
+    }
+
+    pub fn extent(&self, output: vk::Extent2D) -> vk::Extent2D {
+        match self.size {
+            TargetSize::Full => output,
+            TargetSize::Divided(d) => {
+                let d = d.max(1);
+                vk::Extent2D { width: (output.width / d).max(1), height: (output.height / d).max(1) }
+            }
+            TargetSize::Fixed(width, height) => vk::Extent2D { width, height },
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TargetId(usize);
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct PassId(pub usize);
+
+/// How a pass uses one target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetUse {
+    pub target: TargetId,
+    pub access: Access,
+    /// For attachments: clear to this value at the start of the pass (depth uses `[0]`).
+    pub clear: Option<[f32; 4]>,
+}
+
+/// A declared pass.
+#[derive(Clone, Debug)]
+pub struct PassDecl {
+    pub name: String,
+    pub reads: Vec<TargetUse>,
+    pub writes: Vec<TargetUse>,
+}
+
+impl PassDecl {
+    pub fn new(name: impl Into<String>) -> Self {
+        Self { name: name.into(), reads: Vec::new(), writes: Vec::new() }
+    }
+
+    /// Sampled in the fragment shader.
+    pub fn sample(mut self, target: TargetId) -> Self {
+        self.reads.push(TargetUse { target, access: Access::FragmentShaderRead, clear: None });
+        self
+    }
+
+    /// Rendered into as the colour attachment, cleared first when `clear` is given.
+    pub fn color(mut self, target: TargetId, clear: Option<[f32; 4]>) -> Self {
+        self.writes.push(TargetUse { target, access: Access::ColorAttachmentWrite, clear });
+        self
+    }
+
+    /// Depth-tested (and written, as the pipeline says) as the depth attachment.
+    pub fn depth(mut self, target: TargetId, clear: Option<f32>) -> Self {
+        self.writes.push(TargetUse { target, access: Access::DepthAttachmentWrite, clear: clear.map(|d| [d; 4]) });
+        self
+    }
+
+    fn uses(&self) -> impl Iterator<Item = &TargetUse> {
+        self.reads.iter().chain(&self.writes)
+    }
+}
+
+/// Collects targets and passes; [`GraphBuilder::build`] turns them into a [`FrameGraph`].
+pub struct GraphBuilder {
+    output_extent: vk::Extent2D,
+    targets: Vec<TargetDesc>,
+    passes: Vec<PassDecl>,
+    outputs: Vec<(TargetId, Access)>,
+}
+
+impl GraphBuilder {
+    pub fn new(output_extent: vk::Extent2D) -> Self {
+        Self { output_extent, targets: Vec::new(), passes: Vec::new(), outputs: Vec::new() }
+    }
+
+    pub fn target(&mut self, desc: TargetDesc) -> TargetId {
+        self.targets.push(desc);
+        TargetId(self.targets.len() - 1)
+    }
+
+    pub fn pass(&mut self, pass: PassDecl) -> PassId {
+        self.passes.push(pass);
+        PassId(self.passes.len() - 1)
+    }
+
+    /// Marks `target` as a result of the frame, left in `access` after the last pass (e.g.
+    /// [`Access::TransferRead`] for read-back). Passes that contribute to no output are culled.
+    pub fn output(&mut self, target: TargetId, access: Access) {
+        self.outputs.push((target, access));
+    }
+
+    /// Orders and culls the passes, then creates the targets the kept passes use.
+    pub fn build(self, device: &Device) -> Result<FrameGraph> {
+        let plan = plan(&self.passes, self.targets.len(), &self.outputs)?;
+        let mut images = Vec::with_capacity(self.targets.len());
+        for (i, desc) in self.targets.iter().enumerate() {
+            let usage = plan.usage[i];
+            images.push(if usage.is_empty() {
+                None
+            } else {
+                let extent = desc.extent(self.output_extent);
+                let image_desc = ImageDesc::flat(desc.format, extent.width, extent.height, usage);
+                Some(Image::new(device, desc.name, image_desc)?)
+            });
+        }
+        Ok(FrameGraph { targets: self.targets, images, passes: self.passes, order: plan.order, outputs: self.outputs })
+    }
+}
+
+struct Plan {
+    order: Vec<PassId>,
+    usage: Vec<vk::ImageUsageFlags>,
+}
+
+fn usage_for(access: Access) -> vk::ImageUsageFlags {
+    match access {
+        Access::ColorAttachmentWrite => vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        Access::DepthAttachmentWrite => vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+        Access::FragmentShaderRead | Access::ComputeShaderRead => vk::ImageUsageFlags::SAMPLED,
+        Access::ComputeShaderWrite => vk::ImageUsageFlags::STORAGE,
+        Access::TransferRead => vk::ImageUsageFlags::TRANSFER_SRC,
+        Access::TransferWrite => vk::ImageUsageFlags::TRANSFER_DST,
+        _ => vk::ImageUsageFlags::empty(),
+    }
+}
+
+/// Culls passes that feed no output, orders the rest by their data dependencies (declaration
+/// order among independent passes) and derives each kept target's usage flags.
+fn plan(passes: &[PassDecl], target_count: usize, outputs: &[(TargetId, Access)]) -> Result<Plan> {
+    for pass in passes {
+        if let Some(u) = pass.uses().find(|u| u.target.0 >= target_count) {
+            return Err(RuntimeError::InvalidDescription {
+                what: "frame graph",
+                reason: format!("pass `{}` uses target {} that was never declared", pass.name, u.target.0),
+            });
+        }
+    }
+    // Backwards from the outputs: a pass is needed if it writes an output, or a target that a
+    // later needed pass reads before anyone else overwrites it.
+    let mut needed = vec![false; passes.len()];
+    let mut wanted: Vec<bool> = vec![false; target_count];
+    for (t, _) in outputs {
+        wanted[t.0] = true;
+    }
+    for (i, pass) in passes.iter().enumerate().rev() {
+        let writes_wanted = pass.writes.iter().any(|w| wanted[w.target.0]);
+        if !writes_wanted {
+            continue;
+        }
+        needed[i] = true;
+        // What it writes is satisfied here for everything before it, unless it also reads it
+        // (a load, as the transparent pass loads the HDR target).
+        for w in &pass.writes {
+            let loads = w.clear.is_none() || pass.reads.iter().any(|r| r.target == w.target);
+            wanted[w.target.0] = loads;
+        }
+        for r in &pass.reads {
+            wanted[r.target.0] = true;
+        }
+    }
+
+    // Dependencies among the needed passes, then Kahn's algorithm taking the earliest ready.
+    let kept: Vec<usize> = (0..passes.len()).filter(|&i| needed[i]).collect();
+    let mut deps: Vec<Vec<usize>> = vec![Vec::new(); passes.len()];
+    for (k, &b) in kept.iter().enumerate() {
+        for &a in &kept[..k] {
+            let pa = &passes[a];
+            let pb = &passes[b];
+            let a_writes = |t: TargetId| pa.writes.iter().any(|w| w.target == t);
+            let a_uses = |t: TargetId| pa.uses().any(|u| u.target == t);
+            let depends = pb.reads.iter().any(|r| a_writes(r.target)) || pb.writes.iter().any(|w| a_uses(w.target));
+            if depends {
+                deps[b].push(a);
+            }
+        }
+    }
+    let mut order = Vec::with_capacity(kept.len());
+    let mut done = vec![false; passes.len()];
+    while order.len() < kept.len() {
+        let next = kept.iter().copied().find(|&p| !done[p] && deps[p].iter().all(|&d| done[d]));
+        let Some(next) = next else {
+            return Err(RuntimeError::InvalidDescription {
+                what: "frame graph",
+                reason: "the passes' target uses form a cycle".to_owned(),
+            });
+        };
+        done[next] = true;
+        order.push(PassId(next));
+    }
+
+    let mut usage = vec![vk::ImageUsageFlags::empty(); target_count];
+    for &PassId(p) in &order {
+        for u in passes[p].uses() {
+            usage[u.target.0] |= usage_for(u.access);
+        }
+    }
+    for (t, access) in outputs {
+        if !usage[t.0].is_empty() {
+            usage[t.0] |= usage_for(*access);
+        }
+    }
+    Ok(Plan { order, usage })
+}
+
+/// Targets created and passes ordered, ready to record frames.
+pub struct FrameGraph {
+    targets: Vec<TargetDesc>,
+    images: Vec<Option<Image>>,
+    passes: Vec<PassDecl>,
+    order: Vec<PassId>,
+    outputs: Vec<(TargetId, Access)>,
+}
+
+impl FrameGraph {
+    /// The image of a target, if any kept pass uses it.
+    pub fn image(&self, target: TargetId) -> Option<&Image> {
+        self.images.get(target.0).and_then(Option::as_ref)
+    }
+
+    /// The image of a target a kept pass uses, or an error naming it.
+    pub fn require(&self, target: TargetId) -> Result<&Image> {
+        self.image(target).ok_or_else(|| RuntimeError::InvalidDescription {
+            what: "frame graph",
+            reason: format!("target `{}` is used by no kept pass", self.targets[target.0].name),
+        })
+    }
+
+    /// The kept passes in execution order.
+    pub fn order(&self) -> &[PassId] {
+        &self.order
+    }
+
+    pub fn pass_name(&self, pass: PassId) -> &str {
+        &self.passes[pass.0].name
+    }
+
+    /// The names of the targets that were created.
+    pub fn created_targets(&self) -> Vec<&'static str> {
+        self.targets.iter().zip(&self.images).filter(|(_, i)| i.is_some()).map(|(t, _)| t.name).collect()
+    }
+
+    /// Records one frame: for each pass in order, the barriers its uses need, its rendering
+    /// scope (when it has attachments) and `record` inside it, bracketed by timestamps; then
+    /// the outputs' transitions to their final access.
+    pub fn execute(
+        &self,
+        rec: &mut CommandRecorder,
+        mut timer: Option<&mut GpuTimer>,
+        mut record: impl FnMut(PassId, &mut CommandRecorder) -> Result<()>,
+    ) -> Result<()> {
+        if let Some(t) = timer.as_deref_mut() {
+            t.reset(rec);
+        }
+        let mut state: Vec<Access> = vec![Access::Nothing; self.targets.len()];
+        // Whether the target's last use wrote it: then even the same access needs a barrier.
+        let mut written = vec![false; self.targets.len()];
+        for &pass_id in &self.order {
+            let pass = &self.passes[pass_id.0];
+            for u in pass.uses() {
+                let image = self.require(u.target)?;
+                let t = u.target.0;
+                if state[t] != u.access || written[t] {
+                    rec.transition(image, state[t], u.access);
+                    state[t] = u.access;
+                }
+                written[t] = u.access.writes();
+            }
+            if let Some(t) = timer.as_deref_mut() {
+                t.begin(rec, &pass.name)?;
+            }
+            let rendering = self.rendering(pass)?;
+            if let Some((extent, color, depth)) = &rendering {
+                rec.begin_rendering(&RenderingDesc { extent: *extent, color, depth: *depth });
+            }
+            record(pass_id, rec)?;
+            if rendering.is_some() {
+                rec.end_rendering();
+            }
+            if let Some(t) = timer.as_deref_mut() {
+                t.end(rec, &pass.name)?;
+            }
+        }
+        for &(target, access) in &self.outputs {
+            if let Some(image) = self.image(target) {
+                if state[target.0] != access || written[target.0] {
+                    rec.transition(image, state[target.0], access);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn rendering(
+        &self,
+        pass: &PassDecl,
+    ) -> Result<Option<(vk::Extent2D, Vec<ColorAttachment>, Option<DepthAttachment>)>> {
+        let mut color = Vec::new();
+        let mut depth = None;
+        let mut extent = None;
+        for w in &pass.writes {
+            let image = self.require(w.target)?;
+            match w.access {
+                Access::ColorAttachmentWrite => color.push(ColorAttachment { view: image.view(), clear: w.clear }),
+                Access::DepthAttachmentWrite => {
+                    depth = Some(DepthAttachment { view: image.view(), clear: w.clear.map(|c| c[0]) })
+                }
+                _ => continue,
+            }
+            let e = image.extent();
+            if extent.is_some_and(|x| x != e) {
+                return Err(RuntimeError::InvalidDescription {
+                    what: "frame graph",
+                    reason: format!("pass `{}` renders into attachments of different sizes", pass.name),
+                });
+            }
+            extent = Some(e);
+        }
+        Ok(extent.map(|e| (e, color, depth)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn graph() -> (Vec<PassDecl>, Vec<TargetId>) {
+        let t: Vec<TargetId> = (0..5).map(TargetId).collect();
+        // 0 shadow, 1 hdr, 2 glow a, 3 glow b, 4 ldr
+        let passes = vec![
+            PassDecl::new("unused").color(t[3], Some([0.0; 4])),
+            PassDecl::new("tonemap").sample(t[1]).sample(t[2]).color(t[4], Some([0.0; 4])),
+            PassDecl::new("shadow").depth(t[0], Some(1.0)),
+            PassDecl::new("main").sample(t[0]).color(t[1], Some([0.0; 4])),
+            PassDecl::new("blur0").sample(t[1]).color(t[2], Some([0.0; 4])),
+            PassDecl::new("blur1").sample(t[2]).color(t[3], Some([0.0; 4])),
+            PassDecl::new("blur2").sample(t[3]).color(t[2], Some([0.0; 4])),
+        ];
+        (passes, t)
+    }
+
+    #[test]
+    fn passes_follow_their_data_and_unused_ones_are_culled() {
+        let (mut passes, t) = graph();
+        // The tone map is declared first but reads what the blur chain writes.
+        let tonemap = passes.remove(1);
+        passes.push(tonemap);
+        let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
+        let names: Vec<&str> = plan.order.iter().map(|p| passes[p.0].name.as_str()).collect();
+        assert_eq!(names, ["shadow", "main", "blur0", "blur1", "blur2", "tonemap"]);
+        assert!(plan.usage[2].contains(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::COLOR_ATTACHMENT));
+        assert!(plan.usage[4].contains(vk::ImageUsageFlags::TRANSFER_SRC));
+    }
+
+    #[test]
+    fn a_target_only_culled_passes_use_is_not_created() {
+        let passes = vec![
+            PassDecl::new("shadow").depth(TargetId(0), Some(1.0)),
+            PassDecl::new("main").color(TargetId(1), Some([0.0; 4])),
+        ];
+        let plan = plan(&passes, 2, &[(TargetId(1), Access::TransferRead)]).unwrap();
+        assert_eq!(plan.order, [PassId(1)]);
+        assert!(plan.usage[0].is_empty());
+    }
+
+    #[test]
+    fn an_undeclared_target_is_an_error() {
+        let passes = vec![PassDecl::new("main").color(TargetId(7), None)];
+        let err = plan(&passes, 1, &[]).err().expect("error");
+        assert!(err.to_string().contains("main"), "{err}");
+    }
+}

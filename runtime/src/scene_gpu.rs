@@ -1,0 +1,389 @@
+//! Scene resources on the device: meshes from OBJ files (via `tobj`), textures from PNG (via
+//! `png`) with the built-ins materials name (`black`, `white`, `gray`, `flat_normal`), mip
+//! chains, RGBS lightmaps packed into 10-10-10-2 texels as the chapter stores them, and the
+//! small fixed textures every frame binds (PCF rotations, the stand-in shadow map of a scene
+//! without shadows).
+//!
+//! Meshes are expanded to plain triangle lists in the interleaved layout of the surface
+//! domain's vertex inputs (position, normal, uv0, uv1, tangent: 14 floats), the layout
+//! [`crate::shaders::vertex_layout`] derives from the reflection. OBJ files carry one set of
+//! texture coordinates, so the lightmap coordinates uv1 repeat uv0.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use crate::math::Vec3;
+use crate::vulkan::{
+    vk, Access, Buffer, BufferDesc, BufferLocation, DepthAttachment, Device, Image, ImageDesc, RenderingDesc, Result,
+    RuntimeError,
+};
+
+/// Floats per vertex of the surface domain.
+pub const SURFACE_VERTEX_FLOATS: usize = 14;
+
+/// Why a scene asset could not be loaded; the renderer reports these as user errors.
+#[derive(Debug, thiserror::Error)]
+pub enum AssetError {
+    #[error("mesh {}: {reason}", path.display())]
+    Mesh { path: PathBuf, reason: String },
+    #[error("texture {}: {reason}", path.display())]
+    Texture { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Device(#[from] RuntimeError),
+}
+
+/// One triangle corner as read from a file: position, normal if given, uv0.
+pub type Corner = (Vec3, Option<Vec3>, [f32; 2]);
+
+/// Triangle-list vertices in the surface layout, with their bounds.
+#[derive(Clone, Debug, Default)]
+pub struct MeshData {
+    pub vertices: Vec<f32>,
+    pub bounds: (Vec3, Vec3),
+}
+
+impl MeshData {
+    pub fn vertex_count(&self) -> u32 {
+        (self.vertices.len() / SURFACE_VERTEX_FLOATS) as u32
+    }
+
+    /// Reads an OBJ file (every model in it), triangulated.
+    pub fn load_obj(path: &Path) -> Result<Self, AssetError> {
+        let options = tobj::LoadOptions { triangulate: true, single_index: true, ..tobj::LoadOptions::default() };
+        let (models, _) = tobj::load_obj(path, &options)
+            .map_err(|e| AssetError::Mesh { path: path.to_owned(), reason: e.to_string() })?;
+        let mut triangles = Vec::new();
+        for model in &models {
+            let m = &model.mesh;
+            let position = |i: usize| Vec3::new(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]);
+            for tri in m.indices.chunks_exact(3) {
+                let corner = |k: usize| {
+                    let i = tri[k] as usize;
+                    let normal = (m.normals.len() >= 3 * (i + 1))
+                        .then(|| Vec3::new(m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]));
+                    let uv = if m.texcoords.len() >= 2 * (i + 1) {
+                        [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]
+                    } else {
+                        [0.0, 0.0]
+                    };
+                    (position(i), normal, uv)
+                };
+                triangles.push([corner(0), corner(1), corner(2)]);
+            }
+        }
+        if triangles.is_empty() {
+            return Err(AssetError::Mesh { path: path.to_owned(), reason: "has no triangles".to_owned() });
+        }
+        Ok(Self::from_triangles(&triangles))
+    }
+
+    /// Builds the vertex stream; missing normals become face normals, tangents follow uv0.
+    pub fn from_triangles(triangles: &[[Corner; 3]]) -> Self {
+        let mut vertices = Vec::with_capacity(triangles.len() * 3 * SURFACE_VERTEX_FLOATS);
+        let mut lo = Vec3::new(f32::MAX, f32::MAX, f32::MAX);
+        let mut hi = Vec3::new(f32::MIN, f32::MIN, f32::MIN);
+        for tri in triangles {
+            let [(p0, _, t0), (p1, _, t1), (p2, _, t2)] = *tri;
+            let (e1, e2) = (p1 - p0, p2 - p0);
+            let face = e1.cross(e2).normalize_or(Vec3::new(0.0, 1.0, 0.0));
+            let (du1, dv1, du2, dv2) = (t1[0] - t0[0], t1[1] - t0[1], t2[0] - t0[0], t2[1] - t0[1]);
+            let det = du1 * dv2 - du2 * dv1;
+            let tangent = if det.abs() > 1e-12 { (e1 * dv2 - e2 * dv1) * (1.0 / det) } else { e1 };
+            let tangent = tangent.normalize_or(Vec3::new(1.0, 0.0, 0.0));
+            for &(p, n, uv) in tri {
+                let n = n.map_or(face, |n| n.normalize_or(face));
+                lo = lo.min(p);
+                hi = hi.max(p);
+                vertices.extend_from_slice(&p.0);
+                vertices.extend_from_slice(&n.0);
+                vertices.extend_from_slice(&uv);
+                vertices.extend_from_slice(&uv);
+                vertices.extend_from_slice(&[tangent.0[0], tangent.0[1], tangent.0[2], 1.0]);
+            }
+        }
+        Self { vertices, bounds: (lo, hi) }
+    }
+}
+
+/// A mesh's vertex buffer on the device.
+pub struct GpuMesh {
+    pub buffer: Buffer,
+    pub vertex_count: u32,
+    pub bounds: (Vec3, Vec3),
+}
+
+impl GpuMesh {
+    // The buffer stays host-visible: scenes are small, and the raw layer has no buffer copy.
+    pub fn upload(device: &Device, name: &str, data: &MeshData) -> Result<Self> {
+        let bytes: Vec<u8> = data.vertices.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let desc = BufferDesc::new(bytes.len() as u64, vk::BufferUsageFlags::VERTEX_BUFFER, BufferLocation::Upload);
+        let mut buffer = Buffer::new(device, name, desc)?;
+        buffer.write(0, &bytes)?;
+        Ok(Self { buffer, vertex_count: data.vertex_count(), bounds: data.bounds })
+    }
+}
+
+/// How a texture's texels are interpreted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TextureEncoding {
+    /// Colour, stored sRGB and decoded to linear when sampled.
+    Color,
+    /// Data (normals, masks, built-ins) read as stored.
+    Linear,
+    /// An RGBS HDR lightmap: 10-10-10-2 texels, alpha the 2-bit scale (section 3.3.2).
+    Rgbs,
+}
+
+/// Decoded RGBA8 pixels.
+pub struct Pixels {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// The built-in textures materials may name instead of a file.
+pub fn builtin(name: &str) -> Option<[u8; 4]> {
+    Some(match name {
+        "black" => [0, 0, 0, 255],
+        "white" => [255, 255, 255, 255],
+        "gray" | "grey" => [128, 128, 128, 255],
+        "flat_normal" => [128, 128, 255, 255],
+        _ => return None,
+    })
+}
+
+pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
+    let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = decoder.read_info().map_err(|e| fail(e.to_string()))?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| fail(e.to_string()))?;
+    let data = &buf[..info.buffer_size()];
+    let rgba: Vec<u8> = match info.color_type {
+        png::ColorType::Rgba => data.to_vec(),
+        png::ColorType::Rgb => data.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect(),
+        png::ColorType::Grayscale => data.iter().flat_map(|&g| [g, g, g, 255]).collect(),
+        png::ColorType::GrayscaleAlpha => data.chunks_exact(2).flat_map(|p| [p[0], p[0], p[0], p[1]]).collect(),
+        png::ColorType::Indexed => return Err(fail("indexed PNG was not expanded".to_owned())),
+    };
+    Ok(Pixels { width: info.width, height: info.height, rgba })
+}
+
+/// The mip chain of `pixels` by 2×2 box filtering, level 0 first.
+pub fn mip_chain(pixels: &Pixels) -> Vec<Pixels> {
+    let mut levels = vec![Pixels { width: pixels.width, height: pixels.height, rgba: pixels.rgba.clone() }];
+    while let Some(prev) = levels.last().filter(|p| p.width > 1 || p.height > 1) {
+        let (w, h) = ((prev.width / 2).max(1), (prev.height / 2).max(1));
+        let mut rgba = vec![0u8; (w * h * 4) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                for c in 0..4 {
+                    let mut sum = 0u32;
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let sx = (2 * x + dx).min(prev.width - 1);
+                        let sy = (2 * y + dy).min(prev.height - 1);
+                        sum += u32::from(prev.rgba[((sy * prev.width + sx) * 4 + c) as usize]);
+                    }
+                    rgba[((y * w + x) * 4 + c) as usize] = ((sum + 2) / 4) as u8;
+                }
+            }
+        }
+        levels.push(Pixels { width: w, height: h, rgba });
+    }
+    levels
+}
+
+/// Packs RGBA8 RGBS texels into `A2B10G10R10` words: rgb widened to 10 bits, the scale
+/// quantised to the 2 bits the chapter's lightmaps keep.
+pub fn pack_rgbs(rgba: &[u8]) -> Vec<u8> {
+    rgba.chunks_exact(4)
+        .flat_map(|p| {
+            let widen = |v: u8| (u32::from(v) * 1023 + 127) / 255;
+            let a = (u32::from(p[3]) * 3 + 127) / 255;
+            (widen(p[0]) | widen(p[1]) << 10 | widen(p[2]) << 20 | a << 30).to_le_bytes()
+        })
+        .collect()
+}
+
+/// Creates a sampled image from `pixels` with a full mip chain and leaves it in
+/// [`Access::FragmentShaderRead`].
+pub fn upload_texture(device: &Device, name: &str, pixels: &Pixels, encoding: TextureEncoding) -> Result<Image> {
+    let format = match encoding {
+        TextureEncoding::Color => vk::Format::R8G8B8A8_SRGB,
+        TextureEncoding::Linear => vk::Format::R8G8B8A8_UNORM,
+        TextureEncoding::Rgbs => vk::Format::A2B10G10R10_UNORM_PACK32,
+    };
+    // RGBS texels do not filter into valid RGBS texels, so lightmaps keep one level.
+    let levels = if encoding == TextureEncoding::Rgbs {
+        vec![Pixels { width: pixels.width, height: pixels.height, rgba: pack_rgbs(&pixels.rgba) }]
+    } else {
+        mip_chain(pixels)
+    };
+    let mut staging_bytes = Vec::new();
+    let mut regions = Vec::new();
+    for (level, p) in levels.iter().enumerate() {
+        regions.push(vk::BufferImageCopy {
+            buffer_offset: staging_bytes.len() as u64,
+            buffer_row_length: 0,
+            buffer_image_height: 0,
+            image_subresource: vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: level as u32,
+                base_array_layer: 0,
+                layer_count: 1,
+            },
+            image_offset: vk::Offset3D::default(),
+            image_extent: vk::Extent3D { width: p.width, height: p.height, depth: 1 },
+        });
+        staging_bytes.extend_from_slice(&p.rgba);
+    }
+    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+    let desc = ImageDesc::flat(format, pixels.width, pixels.height, usage).with_mip_levels(levels.len() as u32);
+    let image = Image::new(device, name, desc)?;
+    let mut staging = Buffer::new(device, "texture staging", BufferDesc::upload(staging_bytes.len() as u64))?;
+    staging.write(0, &staging_bytes)?;
+    device.submit_and_wait("texture upload", |rec| {
+        rec.transition(&image, Access::Nothing, Access::TransferWrite);
+        // SAFETY: the command buffer is recording; the image is in TRANSFER_DST_OPTIMAL (the
+        // transition above) and every region lies inside its mip level and the staging buffer.
+        // The raw layer's `copy_buffer_to_image` copies mip 0 only.
+        unsafe {
+            rec.device().cmd_copy_buffer_to_image(
+                rec.raw(),
+                staging.raw(),
+                image.raw(),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &regions,
+            )
+        };
+        rec.transition(&image, Access::TransferWrite, Access::FragmentShaderRead);
+        Ok(())
+    })?;
+    Ok(image)
+}
+
+/// A 1×1 depth texture cleared to the far plane: bound as the shadow map when a scene (or the
+/// shadow pass itself) has none, so every lookup reads "lit".
+pub fn unshadowed_map(device: &Device, format: vk::Format) -> Result<Image> {
+    let image = Image::new(device, "no shadow map", ImageDesc::depth_target(format, 1, 1))?;
+    device.submit_and_wait("clear stand-in shadow map", |rec| {
+        rec.transition(&image, Access::Nothing, Access::DepthAttachmentWrite);
+        rec.begin_rendering(&RenderingDesc {
+            extent: image.extent(),
+            color: &[],
+            depth: Some(DepthAttachment { view: image.view(), clear: Some(1.0) }),
+        });
+        rec.end_rendering();
+        rec.transition(&image, Access::DepthAttachmentWrite, Access::FragmentShaderRead);
+        Ok(())
+    })?;
+    Ok(image)
+}
+
+/// The tiled PCF rotation texture: rg = 0.5 + 0.5 · (cos, sin) of a hashed angle per texel.
+pub fn rotation_pixels(size: u32) -> Pixels {
+    let mut rgba = Vec::with_capacity((size * size * 4) as usize);
+    for i in 0..size * size {
+        let mut h = i.wrapping_mul(0x9e37_79b9) ^ 0x85eb_ca6b;
+        h ^= h >> 15;
+        h = h.wrapping_mul(0x2c1b_3c6d);
+        h ^= h >> 12;
+        let angle = (h as f32 / u32::MAX as f32) * std::f32::consts::TAU;
+        let enc = |v: f32| ((0.5 + 0.5 * v) * 255.0).round() as u8;
+        rgba.extend_from_slice(&[enc(angle.cos()), enc(angle.sin()), 0, 255]);
+    }
+    Pixels { width: size, height: size, rgba }
+}
+
+/// Textures loaded once per name and encoding.
+#[derive(Default)]
+pub struct TextureCache {
+    images: Vec<Image>,
+    by_name: HashMap<(String, TextureEncoding), usize>,
+}
+
+impl TextureCache {
+    /// The texture `name` (a built-in or a path, tried against each of `search` in turn), as
+    /// an index for [`TextureCache::image`].
+    pub fn load(
+        &mut self,
+        device: &Device,
+        name: &str,
+        encoding: TextureEncoding,
+        search: &[PathBuf],
+    ) -> Result<usize, AssetError> {
+        let key = (name.to_owned(), encoding);
+        if let Some(&i) = self.by_name.get(&key) {
+            return Ok(i);
+        }
+        let pixels = match builtin(name) {
+            Some(texel) => Pixels { width: 1, height: 1, rgba: texel.to_vec() },
+            None => {
+                let path = Path::new(name);
+                let found = if path.is_absolute() || path.is_file() {
+                    Some(path.to_owned())
+                } else {
+                    search.iter().map(|dir| dir.join(path)).find(|p| p.is_file())
+                };
+                let found = found.ok_or_else(|| AssetError::Texture {
+                    path: path.to_owned(),
+                    reason: format!(
+                        "not found (looked in {}); built-ins are black, white, gray and flat_normal",
+                        search.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+                    ),
+                })?;
+                read_png(&found)?
+            }
+        };
+        // Built-ins are data whatever they are bound as: black is 0 and white 1 in any encoding.
+        let encoding = if builtin(name).is_some() && encoding == TextureEncoding::Color {
+            TextureEncoding::Linear
+        } else {
+            encoding
+        };
+        self.images.push(upload_texture(device, name, &pixels, encoding)?);
+        self.by_name.insert(key, self.images.len() - 1);
+        Ok(self.images.len() - 1)
+    }
+
+    pub fn image(&self, index: usize) -> &Image {
+        &self.images[index]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mip_chain_ends_at_one_texel_and_averages() {
+        let p = Pixels { width: 4, height: 2, rgba: [[0u8, 0, 0, 255], [255, 255, 255, 255]].repeat(4).concat() };
+        let chain = mip_chain(&p);
+        assert_eq!(chain.iter().map(|l| (l.width, l.height)).collect::<Vec<_>>(), [(4, 2), (2, 1), (1, 1)]);
+        assert_eq!(chain[2].rgba[0], 128);
+    }
+
+    #[test]
+    fn rgbs_packs_into_10_10_10_2() {
+        let word = u32::from_le_bytes(pack_rgbs(&[255, 0, 128, 255]).try_into().unwrap());
+        assert_eq!(word & 1023, 1023);
+        assert_eq!((word >> 10) & 1023, 0);
+        assert_eq!((word >> 20) & 1023, 514);
+        assert_eq!(word >> 30, 3);
+    }
+
+    #[test]
+    fn face_normals_and_bounds_come_from_positions() {
+        let tri = [
+            (Vec3::new(0.0, 0.0, 0.0), None, [0.0, 0.0]),
+            (Vec3::new(1.0, 0.0, 0.0), None, [1.0, 0.0]),
+            (Vec3::new(0.0, 0.0, -1.0), None, [0.0, 1.0]),
+        ];
+        let mesh = MeshData::from_triangles(&[tri]);
+        assert_eq!(mesh.vertex_count(), 3);
+        assert_eq!(&mesh.vertices[3..6], &[0.0, 1.0, 0.0]);
+        assert_eq!(mesh.bounds.1, Vec3::new(1.0, 0.0, 0.0));
+    }
+}

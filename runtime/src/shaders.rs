@@ -1,0 +1,263 @@
+//! From a shader pack to Vulkan pipelines.
+//!
+//! The pack's reflection says everything a pipeline needs about a permutation's interface:
+//! descriptor bindings (→ set layouts), push constants, vertex inputs (→ one interleaved
+//! vertex buffer) and colour outputs. What the pack cannot know is where the permutation
+//! draws: that is the pass, and [`PassTargets::for_pass`] is the one table from pass (and
+//! material) to attachment formats, depth test and blending. A [`PipelineDesc`] (permutation
+//! key + targets) is a plain `Hash + Eq` value and is the key of [`PipelineLibrary`]'s cache;
+//! pipeline layouts are shared by every permutation with the same reflection.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use downpour_dsl::layout::{BindingKind, Reflection};
+use downpour_dsl::material::Stage;
+use downpour_dsl::pack::{MaterialEntry, Pack, PermutationEntry};
+use downpour_dsl::PermutationKey;
+
+use crate::vulkan::{
+    vk, BlendMode, ColorTargetState, DepthState, DescriptorBindingDesc, DescriptorKind, Device, GraphicsShaders,
+    GraphicsState, Pipeline, PipelineCache, PipelineLayout, Result, RuntimeError, ShaderStages, VertexAttribute,
+    VertexBufferLayout,
+};
+
+/// The HDR scene target: 10-10-10-2 with glow in alpha (chapter section 3.3.1).
+pub const HDR_FORMAT: vk::Format = vk::Format::A2B10G10R10_UNORM_PACK32;
+/// The depth buffer of the main, reflection and transparent passes.
+pub const SCENE_DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// The shadow map: 16-bit depth (section 3.3.3).
+pub const SHADOW_FORMAT: vk::Format = vk::Format::D16_UNORM;
+/// The tone-mapped output that is written to PNG.
+pub const DISPLAY_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// Fullscreen materials that write the display target rather than an HDR one.
+pub const DISPLAY_MATERIALS: &[&str] = &["tonemap"];
+
+/// Where a permutation draws: attachment formats, depth test and blending.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PassTargets {
+    Graphics { color: Option<vk::Format>, blend: BlendMode, depth: Option<DepthState> },
+    Compute,
+}
+
+impl PassTargets {
+    /// The targets of `pass` for a permutation of `material` (see the module docs).
+    pub fn for_pass(pass: &str, material: &MaterialEntry) -> Result<Self> {
+        let depth_test = |format, write| Some(DepthState { format, compare: vk::CompareOp::LESS_OR_EQUAL, write });
+        let blend = match material.blend.as_str() {
+            "additive" => BlendMode::Additive,
+            "alpha" => BlendMode::Alpha,
+            _ => BlendMode::Replace,
+        };
+        Ok(match pass {
+            "main" | "reflection" => {
+                Self::Graphics { color: Some(HDR_FORMAT), blend, depth: depth_test(SCENE_DEPTH_FORMAT, true) }
+            }
+            "depth" => {
+                Self::Graphics { color: None, blend: BlendMode::Replace, depth: depth_test(SHADOW_FORMAT, true) }
+            }
+            "transparent" => Self::Graphics {
+                color: Some(HDR_FORMAT),
+                blend: if blend == BlendMode::Replace { BlendMode::Alpha } else { blend },
+                depth: depth_test(SCENE_DEPTH_FORMAT, false),
+            },
+            "post" => {
+                let format =
+                    if DISPLAY_MATERIALS.contains(&material.name.as_str()) { DISPLAY_FORMAT } else { HDR_FORMAT };
+                Self::Graphics { color: Some(format), blend: BlendMode::Replace, depth: None }
+            }
+            "simulate" => Self::Compute,
+            other => {
+                return Err(RuntimeError::InvalidDescription {
+                    what: "pass",
+                    reason: format!("material `{}` has a permutation for unknown pass `{other}`", material.name),
+                })
+            }
+        })
+    }
+}
+
+/// What pipeline to create: a permutation drawing into some targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct PipelineDesc {
+    pub key: PermutationKey,
+    pub targets: PassTargets,
+}
+
+/// A created pipeline with the layout it was created against.
+pub struct MaterialPipeline {
+    pub pipeline: Pipeline,
+    pub layout: Arc<PipelineLayout>,
+    /// Index into the pack's `layouts`.
+    pub reflection: u32,
+}
+
+/// A loaded pack and the pipelines created from it so far.
+pub struct PipelineLibrary {
+    pack: Arc<Pack>,
+    by_key: HashMap<PermutationKey, usize>,
+    layouts: HashMap<u32, Arc<PipelineLayout>>,
+    pipelines: HashMap<PipelineDesc, MaterialPipeline>,
+    cache: Option<PipelineCache>,
+}
+
+impl PipelineLibrary {
+    pub fn new(pack: Arc<Pack>, cache: Option<PipelineCache>) -> Self {
+        let by_key = pack.manifest.permutations.iter().enumerate().map(|(i, p)| (p.key, i)).collect();
+        Self { pack, by_key, layouts: HashMap::new(), pipelines: HashMap::new(), cache }
+    }
+
+    pub fn pack(&self) -> &Pack {
+        &self.pack
+    }
+
+    pub fn cache(&self) -> Option<&PipelineCache> {
+        self.cache.as_ref()
+    }
+
+    pub fn permutation(&self, key: PermutationKey) -> Option<&PermutationEntry> {
+        self.by_key.get(&key).map(|&i| &self.pack.manifest.permutations[i])
+    }
+
+    pub fn material(&self, name: &str) -> Option<&MaterialEntry> {
+        self.pack.manifest.materials.iter().find(|m| m.name == name)
+    }
+
+    pub fn reflection(&self, index: u32) -> &Reflection {
+        &self.pack.manifest.layouts[index as usize]
+    }
+
+    /// The default targets of a permutation's pass.
+    pub fn default_targets(&self, entry: &PermutationEntry) -> Result<PassTargets> {
+        let material = self.material(&entry.material).ok_or_else(|| RuntimeError::InvalidDescription {
+            what: "shader pack",
+            reason: format!("permutation {} names material `{}`, which the pack lacks", entry.key, entry.material),
+        })?;
+        PassTargets::for_pass(&entry.pass, material)
+    }
+
+    /// The pipeline for `desc`, created on first use.
+    pub fn pipeline(&mut self, device: &Device, desc: PipelineDesc) -> Result<&MaterialPipeline> {
+        if !self.pipelines.contains_key(&desc) {
+            let created = self.create(device, desc)?;
+            self.pipelines.insert(desc, created);
+        }
+        Ok(&self.pipelines[&desc])
+    }
+
+    /// A pipeline already created with [`PipelineLibrary::pipeline`].
+    pub fn get(&self, desc: &PipelineDesc) -> Option<&MaterialPipeline> {
+        self.pipelines.get(desc)
+    }
+
+    pub fn pipeline_count(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    fn create(&mut self, device: &Device, desc: PipelineDesc) -> Result<MaterialPipeline> {
+        let index = *self.by_key.get(&desc.key).ok_or_else(|| RuntimeError::InvalidDescription {
+            what: "pipeline",
+            reason: format!("permutation {} is not in the pack", desc.key),
+        })?;
+        let pack = Arc::clone(&self.pack);
+        let entry = &pack.manifest.permutations[index];
+        let reflection = &pack.manifest.layouts[entry.layout as usize];
+        let layout = match self.layouts.get(&entry.layout) {
+            Some(layout) => Arc::clone(layout),
+            None => {
+                let layout = Arc::new(pipeline_layout(device, reflection, desc.targets)?);
+                self.layouts.insert(entry.layout, Arc::clone(&layout));
+                layout
+            }
+        };
+        let module = |stage: Stage| -> Result<&[u32]> {
+            entry
+                .stages
+                .iter()
+                .find(|s| s.stage == stage)
+                .map(|s| pack.modules[s.module as usize].as_slice())
+                .ok_or_else(|| RuntimeError::InvalidDescription {
+                    what: "pipeline",
+                    reason: format!(
+                        "permutation {} ({}/{}) has no {stage:?} stage",
+                        entry.key, entry.material, entry.pass
+                    ),
+                })
+        };
+        let name = format!("{}/{} {}", entry.material, entry.pass, entry.key);
+        let cache = self.cache.as_ref();
+        let pipeline = match desc.targets {
+            PassTargets::Compute => Pipeline::compute(device, &name, module(Stage::Compute)?, &layout, cache)?,
+            PassTargets::Graphics { .. } => {
+                let shaders =
+                    GraphicsShaders { name: &name, vertex: module(Stage::Vertex)?, fragment: module(Stage::Fragment)? };
+                Pipeline::graphics(device, shaders, &layout, &graphics_state(reflection, desc.targets), cache)?
+            }
+        };
+        Ok(MaterialPipeline { pipeline, layout, reflection: entry.layout })
+    }
+}
+
+/// The descriptor bindings of a reflection, as the raw layer describes them.
+pub fn descriptor_bindings(reflection: &Reflection, compute: bool) -> Vec<DescriptorBindingDesc> {
+    let stages = if compute { ShaderStages::COMPUTE } else { ShaderStages::GRAPHICS };
+    reflection
+        .bindings
+        .iter()
+        .map(|b| DescriptorBindingDesc { set: b.set, binding: b.binding, kind: map_binding_kind(b.kind), stages })
+        .collect()
+}
+
+pub fn map_binding_kind(kind: BindingKind) -> DescriptorKind {
+    match kind {
+        BindingKind::UniformBuffer => DescriptorKind::UniformBuffer,
+        // A depth texture read through a comparison sampler is still a combined image sampler.
+        BindingKind::CombinedImageSampler | BindingKind::ShadowSampler => DescriptorKind::CombinedImageSampler,
+        BindingKind::StorageImage => DescriptorKind::StorageImage,
+        BindingKind::StorageBuffer => DescriptorKind::StorageBuffer,
+    }
+}
+
+fn pipeline_layout(device: &Device, reflection: &Reflection, targets: PassTargets) -> Result<PipelineLayout> {
+    let compute = targets == PassTargets::Compute;
+    let push = reflection.push_constants.as_ref().map_or(0, |p| p.size);
+    PipelineLayout::new(device, &descriptor_bindings(reflection, compute), push)
+}
+
+/// The interleaved vertex buffer of a reflection's vertex inputs: attributes in location
+/// order, tightly packed 32-bit floats. [`crate::scene_gpu`] writes meshes in this layout.
+pub fn vertex_layout(reflection: &Reflection) -> Option<VertexBufferLayout> {
+    if reflection.vertex_inputs.is_empty() {
+        return None;
+    }
+    let mut inputs: Vec<_> = reflection.vertex_inputs.iter().collect();
+    inputs.sort_by_key(|v| v.location);
+    let mut offset = 0;
+    let mut attributes = Vec::new();
+    for v in inputs {
+        let format = match v.components {
+            1 => vk::Format::R32_SFLOAT,
+            2 => vk::Format::R32G32_SFLOAT,
+            3 => vk::Format::R32G32B32_SFLOAT,
+            _ => vk::Format::R32G32B32A32_SFLOAT,
+        };
+        attributes.push(VertexAttribute { location: v.location, format, offset });
+        offset += 4 * v.components.clamp(1, 4);
+    }
+    Some(VertexBufferLayout { stride: offset, per_instance: false, attributes })
+}
+
+fn graphics_state(reflection: &Reflection, targets: PassTargets) -> GraphicsState {
+    let PassTargets::Graphics { color, blend, depth } = targets else {
+        unreachable!("graphics_state is only called for graphics targets");
+    };
+    GraphicsState {
+        color_targets: color.into_iter().map(|format| ColorTargetState { format, blend }).collect(),
+        depth,
+        topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+        // Surfaces are drawn from both sides: the generated fragment stage flips the normal of
+        // back faces, and the ToyShop corner has single-sided walls and awnings.
+        cull: vk::CullModeFlags::NONE,
+        vertex_buffers: vertex_layout(reflection).into_iter().collect(),
+    }
+}

@@ -1,0 +1,162 @@
+//! Golden images: small scenes rendered on the validating device and compared with the PNGs
+//! committed under `runtime/tests/golden/`, and the lightning flash measured against a dark
+//! frame.
+//!
+//! A pixel fails when any channel differs from the golden by more than [`Tolerance::channel`];
+//! a render fails when more than [`Tolerance::failing_fraction`] of its pixels fail. On
+//! failure `<name>-actual.png` and `<name>-diff.png` (differences ×4) are written beside the
+//! golden (both gitignored). `DOWNPOUR_BLESS=1 cargo test -p downpour-runtime --test golden`
+//! writes the current renders as the new goldens; review them before committing.
+
+mod common;
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use downpour_dsl::pack::Pack;
+use downpour_dsl::scene::Scene;
+use downpour_runtime::render::{render_on, RenderOptions};
+use downpour_runtime::vulkan::{write_png, Rgba8Image};
+
+/// How far a render may drift from its golden (driver versions round differently).
+#[derive(Clone, Copy, Debug)]
+struct Tolerance {
+    channel: u8,
+    failing_fraction: f64,
+}
+
+const DEFAULT_TOLERANCE: Tolerance = Tolerance { channel: 6, failing_fraction: 0.005 };
+
+fn golden_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+fn read_png(path: &Path) -> Option<Rgba8Image> {
+    let decoder = png::Decoder::new(std::fs::File::open(path).ok()?);
+    let mut reader = decoder.read_info().ok()?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).ok()?;
+    (info.color_type == png::ColorType::Rgba && info.bit_depth == png::BitDepth::Eight).then(|| Rgba8Image {
+        width: info.width,
+        height: info.height,
+        pixels: buf[..info.buffer_size()].to_vec(),
+    })
+}
+
+/// Compares `actual` with the golden `name`, or re-blesses it under `DOWNPOUR_BLESS=1`.
+fn check_golden(name: &str, actual: &Rgba8Image, tolerance: Tolerance) {
+    let dir = golden_dir();
+    let golden_path = dir.join(format!("{name}.png"));
+    let actual_path = dir.join(format!("{name}-actual.png"));
+    let diff_path = dir.join(format!("{name}-diff.png"));
+    if std::env::var_os("DOWNPOUR_BLESS").is_some_and(|v| v == "1") {
+        write_png(&golden_path, actual).expect("write golden");
+        let _ = std::fs::remove_file(&actual_path);
+        let _ = std::fs::remove_file(&diff_path);
+        return;
+    }
+    let Some(golden) = read_png(&golden_path) else {
+        write_png(&actual_path, actual).expect("write actual");
+        panic!(
+            "no golden {} (the render is in {}); bless with DOWNPOUR_BLESS=1",
+            golden_path.display(),
+            actual_path.display()
+        );
+    };
+    assert_eq!((golden.width, golden.height), (actual.width, actual.height), "{name}: size differs from the golden");
+    let mut diff = Vec::with_capacity(actual.pixels.len());
+    let mut failing = 0usize;
+    let mut worst = 0u8;
+    for (a, g) in actual.pixels.chunks_exact(4).zip(golden.pixels.chunks_exact(4)) {
+        let d: Vec<u8> = a.iter().zip(g).map(|(x, y)| x.abs_diff(*y)).collect();
+        let max = d.iter().copied().max().unwrap_or(0);
+        worst = worst.max(max);
+        if max > tolerance.channel {
+            failing += 1;
+        }
+        diff.extend(d[..3].iter().map(|v| v.saturating_mul(4)));
+        diff.push(u8::MAX);
+    }
+    let pixels = (actual.width * actual.height) as usize;
+    let fraction = failing as f64 / pixels as f64;
+    if fraction > tolerance.failing_fraction {
+        write_png(&actual_path, actual).expect("write actual");
+        write_png(&diff_path, &Rgba8Image { width: actual.width, height: actual.height, pixels: diff })
+            .expect("write diff");
+        panic!(
+            "{name}: {failing} of {pixels} pixels ({:.2}%) differ by more than {} (worst {worst}); \
+             see {} and {}",
+            100.0 * fraction,
+            tolerance.channel,
+            actual_path.display(),
+            diff_path.display()
+        );
+    }
+    let _ = std::fs::remove_file(&actual_path);
+    let _ = std::fs::remove_file(&diff_path);
+}
+
+/// Mean Rec. 709 luminance of an sRGB image, in linear units.
+fn mean_luminance(image: &Rgba8Image) -> f64 {
+    let linear = |v: u8| {
+        let c = f64::from(v) / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let sum: f64 = image
+        .pixels
+        .chunks_exact(4)
+        .map(|p| 0.2126 * linear(p[0]) + 0.7152 * linear(p[1]) + 0.0722 * linear(p[2]))
+        .sum();
+    sum / f64::from(image.width * image.height)
+}
+
+fn render_frames(pack: &Arc<Pack>, scene: &Scene, frames: u32) -> Vec<Rgba8Image> {
+    let device = common::validating_device();
+    let options = RenderOptions { frames: Some(frames), keep_frames: true, ..RenderOptions::default() };
+    let out = render_on(&device, scene, Arc::clone(pack), &options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+    assert_eq!(out.report.validation_messages, 0);
+    common::finish(device);
+    out.frames
+}
+
+#[test]
+fn goldens_match() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+
+    // Everything this issue renders: shadow map, HDR main pass with fog, glow, tone map.
+    let street = support::street_scene(dir.path(), "street");
+    // The same corner without shadows, glow or tone curve: the plain main pass.
+    let mut plain = support::street_scene(dir.path(), "street_plain");
+    plain.effects.shadows = false;
+    plain.effects.glow = false;
+    plain.effects.tonemap = false;
+    plain.effects.fog = false;
+
+    let mut failures = Vec::new();
+    for scene in [&street, &plain] {
+        let frames = render_frames(&pack, scene, 1);
+        let result = std::panic::catch_unwind(|| check_golden(&scene.name, &frames[0], DEFAULT_TOLERANCE));
+        if let Err(e) = result {
+            failures.push(e.downcast_ref::<String>().cloned().unwrap_or_else(|| scene.name.clone()));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn a_lightning_flash_is_brighter_than_the_dark_frame() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+    let mut scene = support::street_scene(dir.path(), "lightning");
+    // Frame 0 at t = 0 (before the flash), frame 1 at t = 0.6 s (its peak).
+    scene.rate = 1.0 / 0.6;
+    let frames = render_frames(&pack, &scene, 2);
+    let (dark, flash) = (mean_luminance(&frames[0]), mean_luminance(&frames[1]));
+    assert!(flash > dark * 1.25 && flash - dark > 0.01, "mean luminance dark {dark:.4}, during the flash {flash:.4}");
+}
