@@ -357,7 +357,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 Some(path) => build::plan_for_scene(lib, &downpour_dsl::scene_parse::load_scene(&path)?, u64::MAX)?,
                 None => build::plan(lib, u64::MAX)?,
             };
-            let files = if flatten { build::flattened_files(&plan, !whole_modules) } else { build::snapshot_files(&plan) };
+            let files =
+                if flatten { build::flattened_files(&plan, !whole_modules) } else { build::snapshot_files(&plan) };
             write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
             eprintln!("wrote {} generated sources to {}", files.len(), out.display());
             Ok(())

@@ -24,6 +24,7 @@ pub mod render;
 pub mod scene_gpu;
 pub mod shaders;
 pub mod vulkan;
+pub mod water;
 
 pub use vulkan::{
     list_devices, Device, DeviceInfo, DeviceOptions, DeviceSelector, DeviceType, MemoryUsage, RuntimeError,

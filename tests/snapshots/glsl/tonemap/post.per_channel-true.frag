@@ -2,8 +2,8 @@
 // material tonemap · pass post · stage fragment · key 249f2dc9dc42bdc1
 // axis curve = per_channel
 // axis dither = true
-// include math fba22c36
-// include hdr 942960f5
+// include math fba22c36 (8 of 11 functions)
+// include hdr 942960f5 (3 of 8 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -82,7 +82,8 @@ layout(location = 0) out vec4 out_color;
 #line 26 "materials/tonemap.toml"
 vec4 fullscreen(FullscreenIn f) {
     vec4 scene = texture(hdr_color, f.uv);
-    vec3 c = scene.rgb * params.exposure;
+    // The HDR target stores radiance divided by its range (frame.hdr.y).
+    vec3 c = scene.rgb * frame.hdr.y * params.exposure;
 #if CURVE == CURVE_PER_CHANNEL
     vec3 display = tonemap_spline_rgb(c, params.spline_x, params.spline_y);
 #else

@@ -4,15 +4,15 @@
 // axis lightning = both
 // axis puddles = false
 // axis fog = false
-// include math fba22c36
-// include hdr 942960f5
-// include shadow 8398ff79
-// include lightning 0ef3d890
-// include lighting d39b78ee
-// include fresnel 88d861a2
-// include fog 9b3d8033
-// include normal_map 7fd0fdbf
-// include wet 06c36365
+// include math fba22c36 (6 of 11 functions)
+// include hdr 942960f5 (2 of 8 functions)
+// include shadow 8398ff79 (6 of 6 functions)
+// include lightning 0ef3d890 (3 of 4 functions)
+// include lighting d39b78ee (5 of 5 functions)
+// include fresnel 88d861a2 (1 of 3 functions)
+// include fog 9b3d8033 (1 of 3 functions)
+// include normal_map 7fd0fdbf (2 of 2 functions)
+// include wet 06c36365 (3 of 3 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
