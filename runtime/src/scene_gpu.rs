@@ -61,8 +61,10 @@ impl MeshData {
                     let i = tri[k] as usize;
                     let normal = (m.normals.len() >= 3 * (i + 1))
                         .then(|| Vec3::new(m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]));
+                    // As stored: `vt` runs v downwards like the lightmap's PNG rows (the baker's
+                    // convention) and like Vulkan's texture coordinates.
                     let uv = if m.texcoords.len() >= 2 * (i + 1) {
-                        [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]
+                        [m.texcoords[2 * i], m.texcoords[2 * i + 1]]
                     } else {
                         [0.0, 0.0]
                     };
@@ -130,7 +132,8 @@ pub enum TextureEncoding {
     Color,
     /// Data (normals, masks, built-ins) read as stored.
     Linear,
-    /// An RGBS HDR lightmap: 10-10-10-2 texels, alpha the 2-bit scale (section 3.3.2).
+    /// An RGBS HDR lightmap: 10-10-10-2 texels, alpha the 2-bit scale (section 3.3.2). One
+    /// level, sampled unfiltered: texels with different scales do not blend into valid ones.
     Rgbs,
 }
 
@@ -222,21 +225,9 @@ pub fn upload_texture(device: &Device, name: &str, pixels: &Pixels, encoding: Te
         mip_chain(pixels)
     };
     let mut staging_bytes = Vec::new();
-    let mut regions = Vec::new();
-    for (level, p) in levels.iter().enumerate() {
-        regions.push(vk::BufferImageCopy {
-            buffer_offset: staging_bytes.len() as u64,
-            buffer_row_length: 0,
-            buffer_image_height: 0,
-            image_subresource: vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: level as u32,
-                base_array_layer: 0,
-                layer_count: 1,
-            },
-            image_offset: vk::Offset3D::default(),
-            image_extent: vk::Extent3D { width: p.width, height: p.height, depth: 1 },
-        });
+    let mut offsets = Vec::new();
+    for p in &levels {
+        offsets.push(staging_bytes.len() as u64);
         staging_bytes.extend_from_slice(&p.rgba);
     }
     let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
@@ -246,18 +237,10 @@ pub fn upload_texture(device: &Device, name: &str, pixels: &Pixels, encoding: Te
     staging.write(0, &staging_bytes)?;
     device.submit_and_wait("texture upload", |rec| {
         rec.transition(&image, Access::Nothing, Access::TransferWrite);
-        // SAFETY: the command buffer is recording; the image is in TRANSFER_DST_OPTIMAL (the
-        // transition above) and every region lies inside its mip level and the staging buffer.
-        // The raw layer's `copy_buffer_to_image` copies mip 0 only.
-        unsafe {
-            rec.device().cmd_copy_buffer_to_image(
-                rec.raw(),
-                staging.raw(),
-                image.raw(),
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &regions,
-            )
-        };
+        // `mip_chain` halves each level down to 1×1, the extents the copy expects.
+        for (level, &offset) in offsets.iter().enumerate() {
+            rec.copy_buffer_to_image_mip(&staging, offset, &image, level as u32);
+        }
         rec.transition(&image, Access::TransferWrite, Access::FragmentShaderRead);
         Ok(())
     })?;

@@ -1,12 +1,18 @@
-//! Golden images: small scenes rendered on the validating device and compared with the PNGs
-//! committed under `runtime/tests/golden/`, and the lightning flash measured against a dark
-//! frame.
+//! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
+//! `scenes/test_lightning`) and a street corner built in code (fog, glow, a directional shadow,
+//! and the same corner without post-processing) rendered at 256×144 on the validating device
+//! and compared with the PNGs committed under `runtime/tests/golden/`; and the lightning flash
+//! of `scenes/test_lightning` measured against a frame after it.
 //!
 //! A pixel fails when any channel differs from the golden by more than [`Tolerance::channel`];
 //! a render fails when more than [`Tolerance::failing_fraction`] of its pixels fail. On
 //! failure `<name>-actual.png` and `<name>-diff.png` (differences ×4) are written beside the
-//! golden (both gitignored). `DOWNPOUR_BLESS=1 cargo test -p downpour-runtime --test golden`
-//! writes the current renders as the new goldens; review them before committing.
+//! golden (both gitignored). To accept intended changes, re-bless and review the new PNGs
+//! before committing:
+//!
+//! ```sh
+//! DOWNPOUR_BLESS=1 cargo test -p downpour-runtime --test golden
+//! ```
 
 mod common;
 mod support;
@@ -16,8 +22,12 @@ use std::sync::Arc;
 
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::Scene;
+use downpour_runtime::frame_data::lightning_at;
 use downpour_runtime::render::{render_on, RenderOptions};
 use downpour_runtime::vulkan::{write_png, Rgba8Image};
+
+/// The size every golden is rendered at.
+const GOLDEN_SIZE: [u32; 2] = [256, 144];
 
 /// How far a render may drift from its golden (driver versions round differently).
 #[derive(Clone, Copy, Debug)]
@@ -115,9 +125,24 @@ fn mean_luminance(image: &Rgba8Image) -> f64 {
     sum / f64::from(image.width * image.height)
 }
 
+/// A committed scene under `scenes/`.
+fn committed_scene(name: &str) -> Scene {
+    let path = support::repo_root().join("scenes").join(name).join("scene.toml");
+    downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()))
+}
+
+/// Renders `frames` frames of `scene` at [`GOLDEN_SIZE`] on a validating device, which must
+/// report nothing.
 fn render_frames(pack: &Arc<Pack>, scene: &Scene, frames: u32) -> Vec<Rgba8Image> {
     let device = common::validating_device();
-    let options = RenderOptions { frames: Some(frames), keep_frames: true, ..RenderOptions::default() };
+    let root = support::repo_root();
+    let options = RenderOptions {
+        frames: Some(frames),
+        size: Some(GOLDEN_SIZE),
+        texture_dirs: vec![root.join("materials"), root.join("assets")],
+        keep_frames: true,
+        ..RenderOptions::default()
+    };
     let out = render_on(&device, scene, Arc::clone(pack), &options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
     assert_eq!(out.report.validation_messages, 0);
     common::finish(device);
@@ -129,17 +154,19 @@ fn goldens_match() {
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = Arc::new(support::library_pack(dir.path()));
 
-    // Everything this issue renders: shadow map, HDR main pass with fog, glow, tone map.
-    let street = support::street_scene(dir.path(), "street");
-    // The same corner without shadows, glow or tone curve: the plain main pass.
+    let mut scenes: Vec<Scene> = ["test_plane", "test_shadow", "test_lightning"].map(committed_scene).into();
+    // What the committed scenes leave out: fog, glow, a directional shadow light and a point
+    // light on wet brick; and the same corner with no post-processing at all.
+    scenes.push(support::street_scene(dir.path(), "street"));
     let mut plain = support::street_scene(dir.path(), "street_plain");
     plain.effects.shadows = false;
     plain.effects.glow = false;
     plain.effects.tonemap = false;
     plain.effects.fog = false;
+    scenes.push(plain);
 
     let mut failures = Vec::new();
-    for scene in [&street, &plain] {
+    for scene in &scenes {
         let frames = render_frames(&pack, scene, 1);
         let result = std::panic::catch_unwind(|| check_golden(&scene.name, &frames[0], DEFAULT_TOLERANCE));
         if let Err(e) = result {
@@ -150,13 +177,18 @@ fn goldens_match() {
 }
 
 #[test]
-fn a_lightning_flash_is_brighter_than_the_dark_frame() {
+fn a_lightning_flash_is_brighter_than_the_frame_after_it() {
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = Arc::new(support::library_pack(dir.path()));
-    let mut scene = support::street_scene(dir.path(), "lightning");
-    // Frame 0 at t = 0 (before the flash), frame 1 at t = 0.6 s (its peak).
-    scene.rate = 1.0 / 0.6;
+    let scene = committed_scene("test_lightning");
+    // The scene's one lightning key lights frame 0; frame 1 lies after it, in the dark.
+    let times = [0.0, 1.0 / scene.rate];
+    let [during, after] = times.map(|t| lightning_at(&scene.lightning, t));
+    assert!(during[0] > 0.0 && after == [0.0, 0.0], "the scene's flash is {during:?} then {after:?}");
     let frames = render_frames(&pack, &scene, 2);
-    let (dark, flash) = (mean_luminance(&frames[0]), mean_luminance(&frames[1]));
-    assert!(flash > dark * 1.25 && flash - dark > 0.01, "mean luminance dark {dark:.4}, during the flash {flash:.4}");
+    let (flash, dark) = (mean_luminance(&frames[0]), mean_luminance(&frames[1]));
+    assert!(
+        flash > dark * 1.25 && flash - dark > 0.01,
+        "mean luminance during the flash {flash:.4}, after it {dark:.4}"
+    );
 }

@@ -179,8 +179,22 @@ impl<'a> CommandRecorder<'a> {
     /// Copies tightly packed texels from the start of `buffer` into mip 0, layer 0 of `image`
     /// (in `TRANSFER_DST_OPTIMAL`).
     pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
-        let region = whole_layer_copy(image);
-        // SAFETY: as above.
+        self.copy_buffer_to_image_mip(buffer, 0, image, 0);
+    }
+
+    /// Copies tightly packed texels from `offset` bytes into `buffer` into mip `level`, layer 0
+    /// of `image` (in `TRANSFER_DST_OPTIMAL`): the whole level, `max(1, size >> level)` texels
+    /// on a side.
+    pub fn copy_buffer_to_image_mip(&mut self, buffer: &Buffer, offset: u64, image: &Image, level: u32) {
+        debug_assert!(level < image.desc().mip_levels, "mip {level} of a {}-level image", image.desc().mip_levels);
+        let mut region = whole_layer_copy(image);
+        region.buffer_offset = offset;
+        region.image_subresource.mip_level = level;
+        region.image_extent.width = (region.image_extent.width >> level).max(1);
+        region.image_extent.height = (region.image_extent.height >> level).max(1);
+        // SAFETY: the command buffer is recording; the caller moved the image to
+        // TRANSFER_DST_OPTIMAL; the region is one whole level of it (validation checks that the
+        // buffer holds the level's texels from `offset`).
         unsafe {
             self.device.cmd_copy_buffer_to_image(
                 self.cmd,

@@ -1,337 +1,64 @@
-//! Rendering a scene headless: the render loop and its report.
-//!
-//! [`render`] opens a device, [`render_on`] uses one the caller holds (tests keep theirs to
-//! check validation). Setup, before the first frame: check that every permutation the scene
-//! can bind is in the pack ([`lighting::resolve_objects`], and the post materials), load
-//! meshes and textures, declare the frame graph from the scene's effects (only the passes and
-//! targets it needs), create the pipelines and descriptor sets. Each frame: write the frame
-//! globals for the frame's time (camera path, lightning timeline), record the graph with GPU
-//! timestamps around every pass, read the display target back, and write it as PNG when an
-//! output folder is given. The [`RenderReport`] has per-pass GPU milliseconds (median over
-//! frames), CPU milliseconds per frame and device memory by category against the chapter's
-//! 256 MB budget.
+//! Setup of a render, everything before the first frame: the permutation check, meshes and
+//! textures, the frame graph the scene's effects need, pipelines, buffers and descriptor sets,
+//! gathered in a [`Renderer`] that [`super::frame`] records frames with.
 
 use std::collections::HashMap;
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Instant;
 
 use downpour_dsl::layout::{BindingDesc, BindingKind};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::{ParamOverride, Scene};
 
-use crate::frame_data::{self, FrameInputs, View, ROTATION_TEXTURE_SIZE, SHADOW_MAP_SIZE};
-use crate::graph::{FrameGraph, GraphBuilder, PassId};
+use super::{RenderError, RenderOptions};
+use crate::frame_data::{self, ROTATION_TEXTURE_SIZE};
+use crate::graph::{FrameGraph, GraphBuilder, PassId, TargetId};
 use crate::math::{Mat4, Vec3};
 use crate::passes::lighting::{self, ScenePass};
 use crate::passes::post;
-use crate::passes::{allocate_sets, record_draws, Bound, Draw};
-use crate::scene_gpu::{self, AssetError, GpuMesh, MeshData, TextureCache, TextureEncoding};
+use crate::passes::{allocate_sets, Bound, Draw};
+use crate::scene_gpu::{self, GpuMesh, MeshData, TextureCache, TextureEncoding};
 use crate::shaders::{PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
-    vk, Access, Buffer, BufferDesc, DescriptorPool, Device, DeviceOptions, GpuTimer, Image, MemoryUsage, PipelineCache,
-    Rgba8Image, RuntimeError, Sampler, SamplerDesc,
+    vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
 };
-
-/// The chapter's device-memory budget for the whole demo.
-pub const MEMORY_BUDGET_BYTES: u64 = 256 << 20;
-
-/// Why a render failed. [`RenderError::is_user_error`] separates what the scene's author can
-/// fix (with [`RenderError::span`] into the scene file where known) from internal failures.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    #[error("object `{object}` uses material `{material}`, which the shader pack does not contain")]
-    UnknownMaterial { object: String, material: String, span: Range<usize> },
-    #[error(
-        "the shader pack has no permutation of material `{material}` for pass `{pass}` with {axes}, \
-         which object `{object}` binds"
-    )]
-    MissingPermutation { material: String, pass: String, axes: String, object: String, span: Range<usize> },
-    #[error("the shader pack has no `{material}` material for the {pass} pass")]
-    MissingPostMaterial { material: String, pass: String },
-    #[error("object `{object}`: {reason}")]
-    Object { object: String, span: Range<usize>, reason: String },
-    #[error("{0}")]
-    Scene(String),
-    #[error(transparent)]
-    Asset(#[from] AssetError),
-    #[error(transparent)]
-    Device(#[from] RuntimeError),
-}
-
-impl RenderError {
-    pub fn is_user_error(&self) -> bool {
-        match self {
-            Self::Device(_) | Self::Asset(AssetError::Device(_)) => false,
-            Self::Asset(_) => true,
-            _ => true,
-        }
-    }
-
-    /// Where in the scene file the problem is, when it belongs to an object.
-    pub fn span(&self) -> Option<Range<usize>> {
-        match self {
-            Self::UnknownMaterial { span, .. } | Self::MissingPermutation { span, .. } | Self::Object { span, .. } => {
-                Some(span.clone())
-            }
-            _ => None,
-        }
-    }
-
-    pub fn hint(&self) -> Option<String> {
-        match self {
-            Self::MissingPermutation { .. } | Self::MissingPostMaterial { .. } | Self::UnknownMaterial { .. } => Some(
-                "rebuild the pack from a library that has it (`downpour build`), or change the object's features"
-                    .to_owned(),
-            ),
-            _ => None,
-        }
-    }
-}
-
-/// How to render.
-#[derive(Clone, Debug, Default)]
-pub struct RenderOptions {
-    /// Frames to render instead of the scene's count.
-    pub frames: Option<u32>,
-    /// Output size instead of the scene's resolution.
-    pub size: Option<[u32; 2]>,
-    /// Where to write `frame_NNNN.png`, `report.json` and `report.md`.
-    pub out_dir: Option<PathBuf>,
-    pub device: DeviceOptions,
-    /// A persistent pipeline cache file, loaded and saved back.
-    pub pipeline_cache: Option<PathBuf>,
-    /// More folders to look for textures in, after the scene's folder.
-    pub texture_dirs: Vec<PathBuf>,
-    /// Keep every frame's pixels in [`RenderOutput::frames`].
-    pub keep_frames: bool,
-}
-
-/// GPU time of one pass over the frames rendered.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PassReport {
-    pub name: String,
-    pub median_ms: f64,
-    pub min_ms: f64,
-    pub max_ms: f64,
-}
-
-#[derive(Clone, Debug)]
-pub struct RenderReport {
-    pub scene: String,
-    pub device: String,
-    pub driver: String,
-    pub width: u32,
-    pub height: u32,
-    pub frames: u32,
-    /// In execution order; empty when the device has no timestamps.
-    pub passes: Vec<PassReport>,
-    /// Wall-clock milliseconds of each frame: uniforms, recording, submission and the wait.
-    pub cpu_ms: Vec<f64>,
-    pub memory: MemoryUsage,
-    pub budget_bytes: u64,
-    /// Render targets the frame graph created.
-    pub targets: Vec<String>,
-    pub pipelines: usize,
-    pub validation_messages: usize,
-    pub files: Vec<PathBuf>,
-}
-
-fn median(values: &[f64]) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
-}
-
-impl RenderReport {
-    pub fn cpu_ms_median(&self) -> f64 {
-        median(&self.cpu_ms)
-    }
-
-    pub fn gpu_ms_total(&self) -> f64 {
-        self.passes.iter().map(|p| p.median_ms).sum()
-    }
-
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "scene": self.scene,
-            "device": self.device,
-            "driver": self.driver,
-            "width": self.width,
-            "height": self.height,
-            "frames": self.frames,
-            "passes": self.passes.iter().map(|p| serde_json::json!({
-                "name": p.name, "median_ms": p.median_ms, "min_ms": p.min_ms, "max_ms": p.max_ms,
-            })).collect::<Vec<_>>(),
-            "gpu_ms_total": self.gpu_ms_total(),
-            "cpu_ms_median": self.cpu_ms_median(),
-            "cpu_ms_per_frame": self.cpu_ms,
-            "memory": {
-                "render_targets": self.memory.render_targets,
-                "textures": self.memory.textures,
-                "buffers": self.memory.buffers,
-                "total": self.memory.total(),
-                "budget": self.budget_bytes,
-                "within_budget": self.memory.total() <= self.budget_bytes,
-            },
-            "targets": self.targets,
-            "pipelines": self.pipelines,
-            "validation_messages": self.validation_messages,
-        })
-    }
-
-    pub fn to_markdown(&self) -> String {
-        let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
-        let mut s = format!(
-            "# Render report: {}\n\n{} ({}) · {}×{} · {} frames · {} pipelines\n\n",
-            self.scene, self.device, self.driver, self.width, self.height, self.frames, self.pipelines
-        );
-        s.push_str("| pass | GPU ms (median) | min | max |\n|---|---:|---:|---:|\n");
-        for p in &self.passes {
-            s.push_str(&format!("| {} | {:.3} | {:.3} | {:.3} |\n", p.name, p.median_ms, p.min_ms, p.max_ms));
-        }
-        s.push_str(&format!("| **total** | {:.3} | | |\n\n", self.gpu_ms_total()));
-        s.push_str(&format!("CPU per frame (median): {:.3} ms\n\n", self.cpu_ms_median()));
-        s.push_str("| memory | MiB |\n|---|---:|\n");
-        for (what, bytes) in [
-            ("render targets", self.memory.render_targets),
-            ("textures", self.memory.textures),
-            ("buffers", self.memory.buffers),
-            ("total", self.memory.total()),
-            ("budget (chapter)", self.budget_bytes),
-        ] {
-            s.push_str(&format!("| {what} | {:.2} |\n", mib(bytes)));
-        }
-        s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
-        s.push_str(&format!("Validation messages: {}\n", self.validation_messages));
-        s
-    }
-}
-
-pub struct RenderOutput {
-    pub report: RenderReport,
-    /// Every frame's pixels when [`RenderOptions::keep_frames`] is set.
-    pub frames: Vec<Rgba8Image>,
-}
-
-/// Opens the device `options.device` names and renders `scene` with `pack`.
-pub fn render(scene: &Scene, pack: Arc<Pack>, options: &RenderOptions) -> Result<RenderOutput, RenderError> {
-    let device = Device::new(options.device.clone())?;
-    render_on(&device, scene, pack, options)
-}
-
-/// Renders `scene` on `device`.
-pub fn render_on(
-    device: &Device,
-    scene: &Scene,
-    pack: Arc<Pack>,
-    options: &RenderOptions,
-) -> Result<RenderOutput, RenderError> {
-    let mut renderer = Renderer::new(device, scene, pack, options)?;
-    let frames = options.frames.unwrap_or(scene.frames).max(1);
-    if let Some(dir) = &options.out_dir {
-        std::fs::create_dir_all(dir)
-            .map_err(|source| RenderError::Device(RuntimeError::Io { path: dir.clone(), source }))?;
-    }
-    let mut kept = Vec::new();
-    let mut files = Vec::new();
-    let mut cpu_ms = Vec::new();
-    let mut gpu: Vec<(String, Vec<f64>)> = Vec::new();
-    for frame in 0..frames {
-        let started = Instant::now();
-        let (pixels, timings) = renderer.frame(frame)?;
-        cpu_ms.push(started.elapsed().as_secs_f64() * 1e3);
-        for t in timings {
-            match gpu.iter_mut().find(|(n, _)| *n == t.name) {
-                Some((_, v)) => v.push(t.milliseconds),
-                None => gpu.push((t.name, vec![t.milliseconds])),
-            }
-        }
-        if let Some(dir) = &options.out_dir {
-            let path = dir.join(format!("frame_{frame:04}.png"));
-            crate::vulkan::write_png(&path, &pixels)?;
-            files.push(path);
-        }
-        if options.keep_frames {
-            kept.push(pixels);
-        }
-    }
-    if let (Some(cache), Some(path)) = (renderer.library.cache(), &options.pipeline_cache) {
-        cache.save(path)?;
-    }
-    let info = device.info();
-    let report = RenderReport {
-        scene: scene.name.clone(),
-        device: info.name.clone(),
-        driver: info.driver.clone(),
-        width: renderer.extent.width,
-        height: renderer.extent.height,
-        frames,
-        passes: gpu
-            .into_iter()
-            .map(|(name, v)| PassReport {
-                name,
-                median_ms: median(&v),
-                min_ms: v.iter().copied().fold(f64::INFINITY, f64::min),
-                max_ms: v.iter().copied().fold(0.0, f64::max),
-            })
-            .collect(),
-        cpu_ms,
-        memory: device.memory_usage(),
-        budget_bytes: MEMORY_BUDGET_BYTES,
-        targets: renderer.graph.created_targets().iter().map(|s| s.to_string()).collect(),
-        pipelines: renderer.library.pipeline_count(),
-        validation_messages: device.validation_messages().len(),
-        files,
-    };
-    if let Some(dir) = &options.out_dir {
-        let write = |name: &str, text: String| {
-            let path = dir.join(name);
-            std::fs::write(&path, text).map_err(|source| RenderError::Device(RuntimeError::Io { path, source }))
-        };
-        let json = serde_json::to_string_pretty(&report.to_json()).unwrap_or_default();
-        write("report.json", json + "\n")?;
-        write("report.md", report.to_markdown())?;
-    }
-    Ok(RenderOutput { report, frames: kept })
-}
 
 /// Samplers every pass shares.
 struct Samplers {
     material: Sampler,
+    /// RGBS lightmaps are sampled unfiltered: blending two texels whose 2-bit scales differ
+    /// blends rgb and scale separately and decodes to more than either (a bright ring wherever
+    /// the baked light crosses a scale step).
+    lightmap: Sampler,
     target: Sampler,
     shadow: Sampler,
     rotation: Sampler,
 }
 
 /// What a pass records.
-enum PassWork {
+pub(super) enum PassWork {
     Scene(ScenePass),
     Post(usize),
 }
 
-struct Renderer<'a> {
-    device: &'a Device,
-    scene: &'a Scene,
-    library: PipelineLibrary,
-    graph: FrameGraph,
-    extent: vk::Extent2D,
-    meshes: Vec<GpuMesh>,
-    models: Vec<Mat4>,
-    bounds: (Vec3, Vec3),
-    camera_globals: Buffer,
-    shadow_globals: Buffer,
-    work: HashMap<PassId, PassWork>,
-    scene_draws: HashMap<ScenePass, Vec<Draw>>,
-    post_draws: Vec<Draw>,
-    timer: Option<GpuTimer>,
-    readback: Buffer,
-    display: crate::graph::TargetId,
+/// Everything a frame records with, kept alive for as long as the render runs.
+pub(super) struct Renderer<'a> {
+    pub(super) device: &'a Device,
+    pub(super) scene: &'a Scene,
+    pub(super) library: PipelineLibrary,
+    pub(super) graph: FrameGraph,
+    pub(super) extent: vk::Extent2D,
+    pub(super) meshes: Vec<GpuMesh>,
+    pub(super) models: Vec<Mat4>,
+    pub(super) bounds: (Vec3, Vec3),
+    pub(super) camera_globals: Buffer,
+    pub(super) shadow_globals: Buffer,
+    pub(super) work: HashMap<PassId, PassWork>,
+    pub(super) scene_draws: HashMap<ScenePass, Vec<Draw>>,
+    pub(super) post_draws: Vec<Draw>,
+    pub(super) timer: Option<GpuTimer>,
+    pub(super) readback: Buffer,
+    pub(super) display: TargetId,
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
     _buffers: Vec<Buffer>,
@@ -360,7 +87,7 @@ fn texture_encoding(binding: &str) -> TextureEncoding {
 }
 
 impl<'a> Renderer<'a> {
-    fn new(
+    pub(super) fn new(
         device: &'a Device,
         scene: &'a Scene,
         pack: Arc<Pack>,
@@ -453,6 +180,7 @@ impl<'a> Renderer<'a> {
 
         let samplers = Samplers {
             material: Sampler::new(device, SamplerDesc::linear_repeat())?,
+            lightmap: Sampler::new(device, SamplerDesc::nearest_clamp())?,
             target: Sampler::new(device, SamplerDesc::linear_clamp())?,
             shadow: Sampler::new(device, SamplerDesc::shadow_compare())?,
             rotation: Sampler::new(
@@ -607,6 +335,10 @@ impl<'a> Renderer<'a> {
                     (0, _, "reflection_buffer") => Bound::Texture(textures.image(no_reflection), &samplers.target),
                     (1, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[params_at]),
                     (2, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[draw_at]),
+                    (2, BindingKind::CombinedImageSampler, "lightmap") => match p.textures.get("lightmap") {
+                        Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
+                        None => return Err(unsupported(object.name.as_str(), b)),
+                    },
                     (_, BindingKind::CombinedImageSampler, name) => match p.textures.get(name) {
                         Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
                         None => return Err(unsupported(object.name.as_str(), b)),
@@ -702,61 +434,6 @@ impl<'a> Renderer<'a> {
             _samplers: samplers,
             _pool: pool,
         })
-    }
-
-    /// Renders frame `index` and returns its pixels and pass timings.
-    fn frame(&mut self, index: u32) -> Result<(Rgba8Image, Vec<crate::vulkan::PassTiming>), RenderError> {
-        let scene = self.scene;
-        let rate = if scene.rate > 0.0 { scene.rate } else { 24.0 };
-        let time = index as f32 / rate;
-        let aspect = self.extent.width as f32 / self.extent.height as f32;
-        let camera = View::of_camera(&scene.camera, time, aspect);
-        let shadow = frame_data::shadow_view(scene, self.bounds);
-        let inputs = FrameInputs {
-            scene,
-            time,
-            dt: 1.0 / rate,
-            frame_index: index,
-            viewport: [self.extent.width, self.extent.height],
-            camera,
-            shadow,
-        };
-        self.camera_globals.write(0, &frame_data::frame_globals(&inputs, &camera))?;
-        if let Some(shadow) = &shadow {
-            let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
-            self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
-        }
-        let mut timer = self.timer.take();
-        let display = self.graph.require(self.display)?;
-        let this = &*self;
-        let recorded = self.device.submit_and_wait("frame", |rec| {
-            this.graph.execute(rec, timer.as_mut(), |pass, rec| {
-                let draws: &[Draw] = match this.work.get(&pass) {
-                    Some(PassWork::Scene(p)) => this.scene_draws.get(p).map_or(&[], Vec::as_slice),
-                    Some(PassWork::Post(i)) => std::slice::from_ref(&this.post_draws[*i]),
-                    None => &[],
-                };
-                record_draws(rec, &this.library, draws, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
-            })?;
-            rec.copy_image_to_buffer(display, &this.readback);
-            rec.memory_barrier(Access::TransferWrite, Access::HostRead);
-            Ok(())
-        });
-        let timings = match (&recorded, &timer) {
-            (Ok(()), Some(t)) => t.read()?,
-            _ => Vec::new(),
-        };
-        self.timer = timer;
-        recorded?;
-        self.device.next_frame()?;
-        let mut pixels = self.readback.mapped()?.to_vec();
-        // The tone map passes the glow amount through in alpha; the picture itself is opaque.
-        for texel in pixels.chunks_exact_mut(4) {
-            texel[3] = u8::MAX;
-        }
-        let pixels = Rgba8Image { width: self.extent.width, height: self.extent.height, pixels };
-        let _ = &self.models;
-        Ok((pixels, timings))
     }
 }
 

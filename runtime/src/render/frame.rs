@@ -1,0 +1,66 @@
+//! One frame: the frame globals for the frame's time (camera path, lightning timeline), the
+//! frame graph recorded with GPU timestamps around every pass, and the display target read
+//! back as opaque RGBA8.
+
+use super::setup::{PassWork, Renderer};
+use super::RenderError;
+use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
+use crate::passes::{record_draws, Draw};
+use crate::vulkan::{Access, PassTiming, Rgba8Image};
+
+impl Renderer<'_> {
+    /// Renders frame `index` and returns its pixels and pass timings.
+    pub(super) fn frame(&mut self, index: u32) -> Result<(Rgba8Image, Vec<PassTiming>), RenderError> {
+        let scene = self.scene;
+        let rate = if scene.rate > 0.0 { scene.rate } else { 24.0 };
+        let time = index as f32 / rate;
+        let aspect = self.extent.width as f32 / self.extent.height as f32;
+        let camera = View::of_camera(&scene.camera, time, aspect);
+        let shadow = frame_data::shadow_view(scene, self.bounds);
+        let inputs = FrameInputs {
+            scene,
+            time,
+            dt: 1.0 / rate,
+            frame_index: index,
+            viewport: [self.extent.width, self.extent.height],
+            camera,
+            shadow,
+        };
+        self.camera_globals.write(0, &frame_data::frame_globals(&inputs, &camera))?;
+        if let Some(shadow) = &shadow {
+            let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
+            self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
+        }
+        let mut timer = self.timer.take();
+        let display = self.graph.require(self.display)?;
+        let this = &*self;
+        let recorded = self.device.submit_and_wait("frame", |rec| {
+            this.graph.execute(rec, timer.as_mut(), |pass, rec| {
+                let draws: &[Draw] = match this.work.get(&pass) {
+                    Some(PassWork::Scene(p)) => this.scene_draws.get(p).map_or(&[], Vec::as_slice),
+                    Some(PassWork::Post(i)) => std::slice::from_ref(&this.post_draws[*i]),
+                    None => &[],
+                };
+                record_draws(rec, &this.library, draws, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
+            })?;
+            rec.copy_image_to_buffer(display, &this.readback);
+            rec.memory_barrier(Access::TransferWrite, Access::HostRead);
+            Ok(())
+        });
+        let timings = match (&recorded, &timer) {
+            (Ok(()), Some(t)) => t.read()?,
+            _ => Vec::new(),
+        };
+        self.timer = timer;
+        recorded?;
+        self.device.next_frame()?;
+        let mut pixels = self.readback.mapped()?.to_vec();
+        // The tone map passes the glow amount through in alpha; the picture itself is opaque.
+        for texel in pixels.chunks_exact_mut(4) {
+            texel[3] = u8::MAX;
+        }
+        let pixels = Rgba8Image { width: self.extent.width, height: self.extent.height, pixels };
+        let _ = &self.models;
+        Ok((pixels, timings))
+    }
+}

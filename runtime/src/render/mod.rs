@@ -1,0 +1,195 @@
+//! Rendering a scene headless: the render loop and its report.
+//!
+//! [`render`] opens a device, [`render_on`] uses one the caller holds (tests keep theirs to
+//! check validation). Setup, before the first frame (`setup.rs`): check that every permutation
+//! the scene can bind is in the pack ([`lighting::resolve_objects`], and the post materials),
+//! load meshes and textures, declare the frame graph from the scene's effects (only the passes
+//! and targets it needs), create the pipelines and descriptor sets. Each frame (`frame.rs`):
+//! write the frame globals for the frame's time (camera path, lightning timeline), record the
+//! graph with GPU timestamps around every pass, read the display target back; the loop here
+//! writes it as PNG when an output folder is given. The [`RenderReport`] (`report.rs`) has
+//! per-pass GPU milliseconds (median over frames), CPU milliseconds per frame and device
+//! memory by category against the chapter's 256 MB budget.
+//!
+//! [`lighting::resolve_objects`]: crate::passes::lighting::resolve_objects
+
+mod frame;
+mod report;
+mod setup;
+
+use std::ops::Range;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use downpour_dsl::pack::Pack;
+use downpour_dsl::scene::Scene;
+
+pub use report::{PassReport, RenderReport};
+
+use crate::scene_gpu::AssetError;
+use crate::vulkan::{Device, DeviceOptions, Rgba8Image, RuntimeError};
+use report::median;
+use setup::Renderer;
+
+/// The chapter's device-memory budget for the whole demo.
+pub const MEMORY_BUDGET_BYTES: u64 = 256 << 20;
+
+/// Why a render failed. [`RenderError::is_user_error`] separates what the scene's author can
+/// fix (with [`RenderError::span`] into the scene file where known) from internal failures.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("object `{object}` uses material `{material}`, which the shader pack does not contain")]
+    UnknownMaterial { object: String, material: String, span: Range<usize> },
+    #[error(
+        "the shader pack has no permutation of material `{material}` for pass `{pass}` with {axes}, \
+         which object `{object}` binds"
+    )]
+    MissingPermutation { material: String, pass: String, axes: String, object: String, span: Range<usize> },
+    #[error("the shader pack has no `{material}` material for the {pass} pass")]
+    MissingPostMaterial { material: String, pass: String },
+    #[error("object `{object}`: {reason}")]
+    Object { object: String, span: Range<usize>, reason: String },
+    #[error("{0}")]
+    Scene(String),
+    #[error(transparent)]
+    Asset(#[from] AssetError),
+    #[error(transparent)]
+    Device(#[from] RuntimeError),
+}
+
+impl RenderError {
+    pub fn is_user_error(&self) -> bool {
+        match self {
+            Self::Device(_) | Self::Asset(AssetError::Device(_)) => false,
+            Self::Asset(_) => true,
+            _ => true,
+        }
+    }
+
+    /// Where in the scene file the problem is, when it belongs to an object.
+    pub fn span(&self) -> Option<Range<usize>> {
+        match self {
+            Self::UnknownMaterial { span, .. } | Self::MissingPermutation { span, .. } | Self::Object { span, .. } => {
+                Some(span.clone())
+            }
+            _ => None,
+        }
+    }
+
+    pub fn hint(&self) -> Option<String> {
+        match self {
+            Self::MissingPermutation { .. } | Self::MissingPostMaterial { .. } | Self::UnknownMaterial { .. } => Some(
+                "rebuild the pack from a library that has it (`downpour build`), or change the object's features"
+                    .to_owned(),
+            ),
+            _ => None,
+        }
+    }
+}
+
+/// How to render.
+#[derive(Clone, Debug, Default)]
+pub struct RenderOptions {
+    /// Frames to render instead of the scene's count.
+    pub frames: Option<u32>,
+    /// Output size instead of the scene's resolution.
+    pub size: Option<[u32; 2]>,
+    /// Where to write `frame_NNNN.png`, `report.json` and `report.md`.
+    pub out_dir: Option<PathBuf>,
+    pub device: DeviceOptions,
+    /// A persistent pipeline cache file, loaded and saved back.
+    pub pipeline_cache: Option<PathBuf>,
+    /// More folders to look for textures in, after the scene's folder.
+    pub texture_dirs: Vec<PathBuf>,
+    /// Keep every frame's pixels in [`RenderOutput::frames`].
+    pub keep_frames: bool,
+}
+
+pub struct RenderOutput {
+    pub report: RenderReport,
+    /// Every frame's pixels when [`RenderOptions::keep_frames`] is set.
+    pub frames: Vec<Rgba8Image>,
+}
+
+/// Opens the device `options.device` names and renders `scene` with `pack`.
+pub fn render(scene: &Scene, pack: Arc<Pack>, options: &RenderOptions) -> Result<RenderOutput, RenderError> {
+    let device = Device::new(options.device.clone())?;
+    render_on(&device, scene, pack, options)
+}
+
+/// Renders `scene` on `device`.
+pub fn render_on(
+    device: &Device,
+    scene: &Scene,
+    pack: Arc<Pack>,
+    options: &RenderOptions,
+) -> Result<RenderOutput, RenderError> {
+    let mut renderer = Renderer::new(device, scene, pack, options)?;
+    let frames = options.frames.unwrap_or(scene.frames).max(1);
+    if let Some(dir) = &options.out_dir {
+        std::fs::create_dir_all(dir)
+            .map_err(|source| RenderError::Device(RuntimeError::Io { path: dir.clone(), source }))?;
+    }
+    let mut kept = Vec::new();
+    let mut files = Vec::new();
+    let mut cpu_ms = Vec::new();
+    let mut gpu: Vec<(String, Vec<f64>)> = Vec::new();
+    for frame in 0..frames {
+        let started = Instant::now();
+        let (pixels, timings) = renderer.frame(frame)?;
+        cpu_ms.push(started.elapsed().as_secs_f64() * 1e3);
+        for t in timings {
+            match gpu.iter_mut().find(|(n, _)| *n == t.name) {
+                Some((_, v)) => v.push(t.milliseconds),
+                None => gpu.push((t.name, vec![t.milliseconds])),
+            }
+        }
+        if let Some(dir) = &options.out_dir {
+            let path = dir.join(format!("frame_{frame:04}.png"));
+            crate::vulkan::write_png(&path, &pixels)?;
+            files.push(path);
+        }
+        if options.keep_frames {
+            kept.push(pixels);
+        }
+    }
+    if let (Some(cache), Some(path)) = (renderer.library.cache(), &options.pipeline_cache) {
+        cache.save(path)?;
+    }
+    let info = device.info();
+    let report = RenderReport {
+        scene: scene.name.clone(),
+        device: info.name.clone(),
+        driver: info.driver.clone(),
+        width: renderer.extent.width,
+        height: renderer.extent.height,
+        frames,
+        passes: gpu
+            .into_iter()
+            .map(|(name, v)| PassReport {
+                name,
+                median_ms: median(&v),
+                min_ms: v.iter().copied().fold(f64::INFINITY, f64::min),
+                max_ms: v.iter().copied().fold(0.0, f64::max),
+            })
+            .collect(),
+        cpu_ms,
+        memory: device.memory_usage(),
+        budget_bytes: MEMORY_BUDGET_BYTES,
+        targets: renderer.graph.created_targets().iter().map(|s| s.to_string()).collect(),
+        pipelines: renderer.library.pipeline_count(),
+        validation_messages: device.validation_messages().len(),
+        files,
+    };
+    if let Some(dir) = &options.out_dir {
+        let write = |name: &str, text: String| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| RenderError::Device(RuntimeError::Io { path, source }))
+        };
+        let json = serde_json::to_string_pretty(&report.to_json()).unwrap_or_default();
+        write("report.json", json + "\n")?;
+        write("report.md", report.to_markdown())?;
+    }
+    Ok(RenderOutput { report, frames: kept })
+}

@@ -1,0 +1,111 @@
+//! The report of a render: per-pass GPU time, CPU time per frame and device memory by
+//! category, as JSON (`report.json`) and Markdown (`report.md`).
+
+use std::path::PathBuf;
+
+use crate::vulkan::MemoryUsage;
+
+/// GPU time of one pass over the frames rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassReport {
+    pub name: String,
+    pub median_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderReport {
+    pub scene: String,
+    pub device: String,
+    pub driver: String,
+    pub width: u32,
+    pub height: u32,
+    pub frames: u32,
+    /// In execution order; empty when the device has no timestamps.
+    pub passes: Vec<PassReport>,
+    /// Wall-clock milliseconds of each frame: uniforms, recording, submission and the wait.
+    pub cpu_ms: Vec<f64>,
+    pub memory: MemoryUsage,
+    pub budget_bytes: u64,
+    /// Render targets the frame graph created.
+    pub targets: Vec<String>,
+    pub pipelines: usize,
+    pub validation_messages: usize,
+    pub files: Vec<PathBuf>,
+}
+
+pub(super) fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+impl RenderReport {
+    pub fn cpu_ms_median(&self) -> f64 {
+        median(&self.cpu_ms)
+    }
+
+    pub fn gpu_ms_total(&self) -> f64 {
+        self.passes.iter().map(|p| p.median_ms).sum()
+    }
+
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "scene": self.scene,
+            "device": self.device,
+            "driver": self.driver,
+            "width": self.width,
+            "height": self.height,
+            "frames": self.frames,
+            "passes": self.passes.iter().map(|p| serde_json::json!({
+                "name": p.name, "median_ms": p.median_ms, "min_ms": p.min_ms, "max_ms": p.max_ms,
+            })).collect::<Vec<_>>(),
+            "gpu_ms_total": self.gpu_ms_total(),
+            "cpu_ms_median": self.cpu_ms_median(),
+            "cpu_ms_per_frame": self.cpu_ms,
+            "memory": {
+                "render_targets": self.memory.render_targets,
+                "textures": self.memory.textures,
+                "buffers": self.memory.buffers,
+                "total": self.memory.total(),
+                "budget": self.budget_bytes,
+                "within_budget": self.memory.total() <= self.budget_bytes,
+            },
+            "targets": self.targets,
+            "pipelines": self.pipelines,
+            "validation_messages": self.validation_messages,
+        })
+    }
+
+    pub fn to_markdown(&self) -> String {
+        let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+        let mut s = format!(
+            "# Render report: {}\n\n{} ({}) · {}×{} · {} frames · {} pipelines\n\n",
+            self.scene, self.device, self.driver, self.width, self.height, self.frames, self.pipelines
+        );
+        s.push_str("| pass | GPU ms (median) | min | max |\n|---|---:|---:|---:|\n");
+        for p in &self.passes {
+            s.push_str(&format!("| {} | {:.3} | {:.3} | {:.3} |\n", p.name, p.median_ms, p.min_ms, p.max_ms));
+        }
+        s.push_str(&format!("| **total** | {:.3} | | |\n\n", self.gpu_ms_total()));
+        s.push_str(&format!("CPU per frame (median): {:.3} ms\n\n", self.cpu_ms_median()));
+        s.push_str("| memory | MiB |\n|---|---:|\n");
+        for (what, bytes) in [
+            ("render targets", self.memory.render_targets),
+            ("textures", self.memory.textures),
+            ("buffers", self.memory.buffers),
+            ("total", self.memory.total()),
+            ("budget (chapter)", self.budget_bytes),
+        ] {
+            s.push_str(&format!("| {what} | {:.2} |\n", mib(bytes)));
+        }
+        s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
+        s.push_str(&format!("Validation messages: {}\n", self.validation_messages));
+        s
+    }
+}
