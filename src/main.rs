@@ -121,6 +121,10 @@ enum Command {
         /// Enable the Khronos validation layer; any message fails the render.
         #[arg(long)]
         validate: bool,
+        /// Create every pass, render target, simulation and texture the frame graph knows, as
+        /// if every effect were on (what is drawn does not change): device memory unpruned.
+        #[arg(long)]
+        keep_unused: bool,
     },
     /// List the Vulkan devices.
     Devices {
@@ -336,7 +340,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
-        Command::Render { scene, pack, library, frames, size, out, device, validate } => {
+        Command::Render { scene, pack, library, frames, size, out, device, validate, keep_unused } => {
             render_cmd::render(render_cmd::RenderArgs {
                 scene,
                 pack,
@@ -347,6 +351,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 out,
                 device,
                 validate,
+                keep_unused,
             })
         }
         Command::Report { what, library, out, device } => report(&what, &library, &out, device),

@@ -24,6 +24,7 @@ pub struct RenderArgs {
     pub out: PathBuf,
     pub device: Option<String>,
     pub validate: bool,
+    pub keep_unused: bool,
 }
 
 fn user(message: impl Into<String>) -> Failure {
@@ -117,6 +118,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         pipeline_cache: Some(PathBuf::from("target/downpour/pipelines.bin")),
         texture_dirs: vec![PathBuf::from("materials"), PathBuf::from("assets")],
         keep_frames: false,
+        keep_unused: args.keep_unused,
     };
     if let Some(dir) = options.pipeline_cache.as_deref().and_then(Path::parent) {
         std::fs::create_dir_all(dir).map_err(|e| Failure::Internal(e.into()))?;

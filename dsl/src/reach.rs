@@ -9,7 +9,9 @@
 //!   axis listed under `switchable` takes every value (the runtime may switch it), and any other
 //!   axis takes its first value. Axes that do not apply to the pass are not part of it.
 //! * The engine's own passes bind the full-screen and compute materials of [`ENGINE_PASSES`]
-//!   for the effects the scene enables, with the first value of each axis.
+//!   for the effects the scene enables. Each axis takes the values the pass picks from the
+//!   scene (the water passes follow `[water]`: its integrator, the phases that integrator
+//!   dispatches, the state it keeps), and its first value where the pass picks none.
 
 use std::collections::BTreeMap;
 
@@ -19,26 +21,65 @@ use crate::key::PermutationKey;
 use crate::material::{Material, Pass};
 use crate::pack::Pack;
 use crate::permutation::Permutation;
-use crate::scene::{Effects, Scene};
+use crate::scene::Scene;
 
-/// A pass of the engine's frame graph that binds a library material, and the effect that
-/// enables it. The runtime creates these passes from the same table.
+/// A pass of the engine's frame graph that binds a library material, the scene settings that
+/// enable it, and the axis values it binds. The runtime creates these passes from the same
+/// settings.
 #[derive(Debug, Clone, Copy)]
 pub struct EnginePass {
     pub name: &'static str,
     pub material: &'static str,
-    pub enabled: fn(&Effects) -> bool,
+    pub enabled: fn(&Scene) -> bool,
+    /// The values the pass binds on an axis (by name); `None` binds the axis's first value.
+    pub values: fn(&Scene, &str) -> Option<Vec<&'static str>>,
+}
+
+/// The ripple lattice's edge: the runtime's simulation mirrors it (`RippleDesc::toyshop`).
+pub const RIPPLE_BOUNDARY: &str = "reflective";
+
+fn first_values(_: &Scene, _: &str) -> Option<Vec<&'static str>> {
+    None
+}
+
+fn ripple_seed_values(scene: &Scene, axis: &str) -> Option<Vec<&'static str>> {
+    let water = scene.ripple_water()?;
+    let state = if water.integrator.stores_previous_height() { "previous_height" } else { "velocity" };
+    (axis == "state").then(|| vec![state])
+}
+
+fn ripple_step_values(scene: &Scene, axis: &str) -> Option<Vec<&'static str>> {
+    let water = scene.ripple_water()?;
+    match axis {
+        "integrator" => Some(vec![water.integrator.axis_value()]),
+        "phase" => Some(water.integrator.phases().to_vec()),
+        "boundary" => Some(vec![RIPPLE_BOUNDARY]),
+        _ => None,
+    }
+}
+
+fn ripple_normal_values(_: &Scene, axis: &str) -> Option<Vec<&'static str>> {
+    (axis == "boundary").then(|| vec![RIPPLE_BOUNDARY])
+}
+
+fn ripples(scene: &Scene) -> bool {
+    scene.ripple_water().is_some()
 }
 
 /// The engine passes, in frame order.
 pub const ENGINE_PASSES: &[EnginePass] = &[
-    EnginePass { name: "ripple seed", material: "water_seed", enabled: |e| e.ripples },
-    EnginePass { name: "ripple step", material: "water_ripples", enabled: |e| e.ripples },
-    EnginePass { name: "ripple normals", material: "water_normals", enabled: |e| e.ripples },
-    EnginePass { name: "glow downsample", material: "glow_downsample", enabled: |e| e.glow },
-    EnginePass { name: "kawase blur", material: "kawase_blur", enabled: |e| e.glow },
-    EnginePass { name: "glow combine", material: "glow_combine", enabled: |e| e.glow },
-    EnginePass { name: "tone map", material: "tonemap", enabled: |_| true },
+    EnginePass { name: "ripple seed", material: "water_seed", enabled: ripples, values: ripple_seed_values },
+    EnginePass { name: "ripple step", material: "water_ripples", enabled: ripples, values: ripple_step_values },
+    EnginePass { name: "ripple normals", material: "water_normals", enabled: ripples, values: ripple_normal_values },
+    EnginePass {
+        name: "glow downsample",
+        material: "glow_downsample",
+        enabled: |s| s.effects.glow,
+        values: first_values,
+    },
+    EnginePass { name: "kawase blur", material: "kawase_blur", enabled: |s| s.effects.glow, values: first_values },
+    EnginePass { name: "glow combine", material: "glow_combine", enabled: |s| s.effects.glow, values: first_values },
+    EnginePass { name: "tone map", material: "tonemap", enabled: |_| true, values: first_values },
 ];
 
 /// Why a permutation is in the set: an object in a pass, or an engine pass.
@@ -173,7 +214,7 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
             }
         }
     }
-    for ep in ENGINE_PASSES.iter().filter(|p| (p.enabled)(&scene.effects)) {
+    for ep in ENGINE_PASSES.iter().filter(|p| (p.enabled)(scene)) {
         let Some(mi) = find(ep.material) else {
             diags.push(
                 Diagnostic::at(
@@ -189,8 +230,37 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
             continue;
         };
         let m = &library.materials[mi];
+        let mut choices: Vec<Vec<usize>> = Vec::with_capacity(m.axes.len());
+        for axis in &m.axes {
+            let wanted = (ep.values)(scene, &axis.name).unwrap_or_default();
+            let mut values: Vec<usize> = Vec::new();
+            for v in &wanted {
+                match axis.values.iter().position(|x| x.as_text() == *v) {
+                    Some(i) => values.push(i),
+                    None => diags.push(
+                        Diagnostic::at(
+                            &scene.file,
+                            scene.water.as_ref().map_or(0..0, |w| w.span.clone()),
+                            format!(
+                                "the {} pass binds `{}` with {} = {v}, a value the material does not have",
+                                ep.name, m.name, axis.name
+                            ),
+                        )
+                        .with_hint("add the value to the material's axis, or change the scene's settings"),
+                    ),
+                }
+            }
+            choices.push(if values.is_empty() { vec![0] } else { values });
+        }
         for &pass in &m.passes {
-            add(mi, Permutation { pass, values: vec![0; m.axes.len()] }, Reason::Engine { pass: ep.name.into() });
+            for values in product(&choices) {
+                let perm = Permutation { pass, values };
+                // The engine binds what the material builds: excluded combinations (a phase of
+                // another integrator) are not dispatched.
+                if !excluded(m, &perm) {
+                    add(mi, perm, Reason::Engine { pass: ep.name.into() });
+                }
+            }
         }
     }
     if !diags.is_empty() {

@@ -189,4 +189,106 @@ pub struct Scene {
     pub ambient: [f32; 3],
     /// Range of the RGBS lightmaps (16 in the chapter).
     pub lightmap_range: f32,
+    /// The puddle ripple simulation's settings (`[water]`), if the scene has them.
+    pub water: Option<Water>,
+}
+
+impl Scene {
+    /// The ripple simulation the scene runs: its `[water]` settings when `effects.ripples` is
+    /// on. The runtime creates the simulation and `build --scene` its permutations from this.
+    pub fn ripple_water(&self) -> Option<&Water> {
+        self.water.as_ref().filter(|_| self.effects.ripples)
+    }
+}
+
+/// The ripple integrators, as the `integrator` axis of `water_ripples` names them. One home
+/// for compiler and runtime: the runtime's stability planner uses this type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Integrator {
+    Euler,
+    SymplecticEuler,
+    Leapfrog,
+    CrankNicolson,
+}
+
+impl Integrator {
+    pub const ALL: [Integrator; 4] =
+        [Integrator::Euler, Integrator::SymplecticEuler, Integrator::Leapfrog, Integrator::CrankNicolson];
+
+    /// The axis value in `materials/water_ripples.toml`.
+    pub fn axis_value(self) -> &'static str {
+        match self {
+            Self::Euler => "euler",
+            Self::SymplecticEuler => "symplectic_euler",
+            Self::Leapfrog => "leapfrog",
+            Self::CrankNicolson => "crank_nicolson",
+        }
+    }
+
+    pub fn from_axis_value(value: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.axis_value() == value)
+    }
+
+    /// Whether the lattice's second channel holds the previous height rather than a velocity.
+    pub fn stores_previous_height(self) -> bool {
+        self == Self::Leapfrog
+    }
+
+    /// The `phase` axis values of `water_ripples` one substep of this integrator dispatches.
+    pub fn phases(self) -> &'static [&'static str] {
+        match self {
+            Self::CrankNicolson => &["cn_rhs", "cn_jacobi", "cn_finish"],
+            _ => &["step"],
+        }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.axis_value())
+    }
+}
+
+/// The puddle ripple lattice of chapter section 3.7 (`[water]`): one simulation for the whole
+/// scene, sampled by world xz. The frame's time step is `1 / rate`; the runtime plans substeps
+/// from `wave_speed`, `spacing` and `damping` before the first frame, or refuses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Water {
+    pub integrator: Integrator,
+    /// Lattice cells along each side (256 in the chapter).
+    pub size: u32,
+    /// Metres per cell.
+    pub spacing: f32,
+    /// Metres per second.
+    pub wave_speed: f32,
+    /// Velocity damping per second.
+    pub damping: f32,
+    /// Jacobi sweeps per Crank–Nicolson substep.
+    pub jacobi_sweeps: u32,
+    /// Run explicit Euler although it is unstable (to show what goes wrong).
+    pub allow_euler: bool,
+    /// Raindrops falling on the lattice per second.
+    pub drops_per_second: f32,
+    /// Mean splat amplitude of a drop, in metres of height.
+    pub drop_mass: f32,
+    /// Span of the `[water]` table in the scene file.
+    pub span: Range<usize>,
+}
+
+impl Default for Water {
+    /// A stable lattice at any frame rate above 1 Hz: 256 cells of 4 cm, slow damped waves.
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Leapfrog,
+            size: 256,
+            spacing: 0.04,
+            wave_speed: 0.6,
+            damping: 0.8,
+            jacobi_sweeps: 24,
+            allow_euler: false,
+            drops_per_second: 60.0,
+            drop_mass: 0.004,
+            span: 0..0,
+        }
+    }
 }

@@ -19,6 +19,8 @@
 //! [fog]                        # color, start, end, max, glow
 //! [tonemap]                    # spline_x, spline_y, exposure
 //! [effects]                    # shadows, fog, glow, tonemap, reflections, rain, ripples
+//! [water]                      # integrator, size, spacing, wave_speed, damping,
+//!                              # jacobi_sweeps, allow_euler, drops_per_second, drop_mass
 //! ```
 
 use std::borrow::Cow;
@@ -35,6 +37,7 @@ use crate::parse::closest;
 use crate::scene::*;
 
 mod library_check;
+mod water;
 
 pub use library_check::check_against_library;
 
@@ -96,7 +99,8 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         rain: false,
         ripples: false,
     };
-    let mut shadows_span = None;
+    let mut spans = EffectSpans::default();
+    let mut water = None;
     for (key, value) in doc.get_ref().iter() {
         match key.get_ref().as_ref() {
             "scene" => cx.header(value, &mut header),
@@ -106,12 +110,13 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
             "lightning" => cx.lightning(value, &mut lightning),
             "fog" => cx.fog(value, &mut fog),
             "tonemap" => cx.tonemap(value, &mut tonemap),
-            "effects" => shadows_span = cx.effects(value, &mut effects),
+            "effects" => spans = cx.effects(value, &mut effects),
+            "water" => water = cx.water(value),
             other => cx.unknown_key(
                 key,
                 other,
                 "at the top level",
-                &["scene", "camera", "objects", "lights", "lightning", "fog", "tonemap", "effects"],
+                &["scene", "camera", "objects", "lights", "lightning", "fog", "tonemap", "effects", "water"],
             ),
         }
     }
@@ -133,7 +138,16 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
                 Some(format!("the first is at line {line}; object names are unique"));
         }
     }
-    cx.check_shadow_lights(&lights, effects.shadows, shadows_span);
+    cx.check_shadow_lights(&lights, effects.shadows, spans.shadows);
+    if effects.ripples && !doc.get_ref().contains_key("water") {
+        let d = cx.error(spans.ripples.unwrap_or(0..0), "ripples are on, but the scene has no [water] table");
+        d.label = Some("the simulation needs its settings".into());
+        d.hint = Some(
+            "add [water] with `integrator`, `size`, `spacing`, `wave_speed`, `damping`, \
+             or turn `effects.ripples` off"
+                .into(),
+        );
+    }
 
     if !cx.diags.is_empty() {
         return Err(cx.diags);
@@ -155,7 +169,15 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         effects,
         ambient: header.ambient,
         lightmap_range: header.lightmap_range,
+        water,
     })
+}
+
+/// Where `[effects]` turns on what later checks refer to.
+#[derive(Default)]
+struct EffectSpans {
+    shadows: Option<Range<usize>>,
+    ripples: Option<Range<usize>>,
 }
 
 struct Header {
@@ -888,15 +910,15 @@ impl Cx {
         }
     }
 
-    /// The effects table; returns the span of `shadows = true`, if set.
-    fn effects(&mut self, value: &Value, e: &mut Effects) -> Option<Range<usize>> {
-        let table = self.table(value, "effects")?;
-        let mut shadows_span = None;
+    /// The effects table; returns the spans of `shadows = ...` and `ripples = ...`, if set.
+    fn effects(&mut self, value: &Value, e: &mut Effects) -> EffectSpans {
+        let mut spans = EffectSpans::default();
+        let Some(table) = self.table(value, "effects") else { return spans };
         for (key, value) in table.iter() {
             let k = key.get_ref().as_ref();
             let slot = match k {
                 "shadows" => {
-                    shadows_span = Some(key.span().start..value.span().end);
+                    spans.shadows = Some(key.span().start..value.span().end);
                     &mut e.shadows
                 }
                 "fog" => &mut e.fog,
@@ -904,7 +926,10 @@ impl Cx {
                 "tonemap" => &mut e.tonemap,
                 "reflections" => &mut e.reflections,
                 "rain" => &mut e.rain,
-                "ripples" => &mut e.ripples,
+                "ripples" => {
+                    spans.ripples = Some(key.span().start..value.span().end);
+                    &mut e.ripples
+                }
                 other => {
                     self.unknown_key(
                         key,
@@ -919,7 +944,7 @@ impl Cx {
                 *slot = b;
             }
         }
-        shadows_span
+        spans
     }
 }
 

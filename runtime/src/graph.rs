@@ -107,11 +107,23 @@ pub struct GraphBuilder {
     targets: Vec<TargetDesc>,
     passes: Vec<PassDecl>,
     outputs: Vec<(TargetId, Access)>,
+    keep_unused: bool,
 }
 
 impl GraphBuilder {
     pub fn new(output_extent: vk::Extent2D) -> Self {
-        Self { output_extent, targets: Vec::new(), passes: Vec::new(), outputs: Vec::new() }
+        Self { output_extent, targets: Vec::new(), passes: Vec::new(), outputs: Vec::new(), keep_unused: false }
+    }
+
+    /// Creates every declared target, also those only culled passes use (to measure what
+    /// culling saves). What runs is unchanged: culled passes still do not execute.
+    pub fn keep_unused(&mut self) {
+        self.keep_unused = true;
+    }
+
+    /// The passes that will run, in order, without creating anything.
+    pub fn kept_passes(&self) -> Result<Vec<PassId>> {
+        Ok(plan(&self.passes, self.targets.len(), &self.outputs)?.order)
     }
 
     pub fn target(&mut self, desc: TargetDesc) -> TargetId {
@@ -132,7 +144,14 @@ impl GraphBuilder {
 
     /// Orders and culls the passes, then creates the targets the kept passes use.
     pub fn build(self, device: &Device) -> Result<FrameGraph> {
-        let plan = plan(&self.passes, self.targets.len(), &self.outputs)?;
+        let mut plan = plan(&self.passes, self.targets.len(), &self.outputs)?;
+        if self.keep_unused {
+            for pass in &self.passes {
+                for u in pass.uses() {
+                    plan.usage[u.target.0] |= usage_for(u.access);
+                }
+            }
+        }
         let mut images = Vec::with_capacity(self.targets.len());
         for (i, desc) in self.targets.iter().enumerate() {
             let usage = plan.usage[i];

@@ -210,7 +210,10 @@ pub struct LightingGraph {
 
 /// Declares the shadow pass (when `shadow_pass`), the main pass and (when `transparent`) the
 /// transparent pass. The HDR target clears to black with no glow; depth to the far plane.
-pub fn declare(builder: &mut GraphBuilder, shadow_pass: bool, transparent: bool) -> LightingGraph {
+/// With `keep_unused` and no shadow pass, the shadow map and a pass into it are declared that
+/// nothing samples: the graph culls the pass, and creates the map only if it keeps unused
+/// targets.
+pub fn declare(builder: &mut GraphBuilder, shadow_pass: bool, transparent: bool, keep_unused: bool) -> LightingGraph {
     let hdr = builder.target(TargetDesc::new("hdr", HDR_FORMAT, TargetSize::Full));
     let depth = builder.target(TargetDesc::new("scene depth", SCENE_DEPTH_FORMAT, TargetSize::Full));
     let shadow_map = shadow_pass.then(|| {
@@ -221,6 +224,11 @@ pub fn declare(builder: &mut GraphBuilder, shadow_pass: bool, transparent: bool)
         ))
     });
     let shadow = shadow_map.map(|map| builder.pass(PassDecl::new(ScenePass::Shadow.name()).depth(map, Some(1.0))));
+    if keep_unused && !shadow_pass {
+        let size = TargetSize::Fixed(SHADOW_MAP_SIZE, SHADOW_MAP_SIZE);
+        let unused = builder.target(TargetDesc::new("shadow map (unused)", SHADOW_FORMAT, size));
+        builder.pass(PassDecl::new("shadow (unused)").depth(unused, Some(1.0)));
+    }
     let with_shadow = |decl: PassDecl| match shadow_map {
         Some(map) => decl.sample(map),
         None => decl,

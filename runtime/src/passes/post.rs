@@ -55,8 +55,10 @@ pub fn tonemap_params(scene: &Scene) -> Vec<(String, ParamOverride)> {
     }
 }
 
-/// Declares the glow chain (when the scene enables glow) and the tone map after `hdr`.
-pub fn declare(builder: &mut GraphBuilder, hdr: TargetId, scene: &Scene) -> PostGraph {
+/// Declares the glow chain (when the scene enables glow) and the tone map after `hdr`. With
+/// `keep_unused` a scene without glow still declares the chain, but the tone map reads `hdr`:
+/// the graph culls the chain's passes and creates its targets only if it keeps unused ones.
+pub fn declare(builder: &mut GraphBuilder, hdr: TargetId, scene: &Scene, keep_unused: bool) -> PostGraph {
     let mut passes = Vec::new();
     let mut add = |builder: &mut GraphBuilder,
                    name: String,
@@ -73,7 +75,7 @@ pub fn declare(builder: &mut GraphBuilder, hdr: TargetId, scene: &Scene) -> Post
         passes.push(PostPass { pass, name, material, inputs, params });
     };
     let mut scene_color = hdr;
-    if scene.effects.glow {
+    if scene.effects.glow || keep_unused {
         let quarter = TargetSize::Divided(GLOW_DIVISOR);
         let ping = builder.target(TargetDesc::new("glow a", HDR_FORMAT, quarter));
         let pong = builder.target(TargetDesc::new("glow b", HDR_FORMAT, quarter));
@@ -92,7 +94,9 @@ pub fn declare(builder: &mut GraphBuilder, hdr: TargetId, scene: &Scene) -> Post
         }
         let combined = builder.target(TargetDesc::new("hdr with glow", HDR_FORMAT, TargetSize::Full));
         add(builder, "glow_combine".into(), GLOW_COMBINE, vec![("scene", hdr), ("glow", src)], Vec::new(), combined);
-        scene_color = combined;
+        if scene.effects.glow {
+            scene_color = combined;
+        }
     }
     let display = builder.target(TargetDesc::new("display", DISPLAY_FORMAT, TargetSize::Full));
     add(builder, "tonemap".into(), TONEMAP, vec![("hdr_color", scene_color)], tonemap_params(scene), display);

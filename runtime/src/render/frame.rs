@@ -3,10 +3,11 @@
 //! back as opaque RGBA8.
 
 use super::setup::{PassWork, Renderer};
-use super::RenderError;
+use super::{RenderError, RIPPLES_PASS};
 use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
 use crate::passes::{record_draws, Draw};
 use crate::vulkan::{Access, PassTiming, Rgba8Image};
+use crate::water::PuddleWater;
 
 impl Renderer<'_> {
     /// Renders frame `index` and returns its pixels and pass timings.
@@ -31,10 +32,20 @@ impl Renderer<'_> {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
+        // The ripples first, in their own submission: the main pass samples what they wrote.
+        let ripples_ms = match self.water.as_mut() {
+            Some(water) => Some(water.frame(self.device)?),
+            None => None,
+        };
         let mut timer = self.timer.take();
         let display = self.graph.require(self.display)?;
         let this = &*self;
+        let ripple_map = this.water.as_ref().map(PuddleWater::normal_map);
         let recorded = self.device.submit_and_wait("frame", |rec| {
+            // The kernels keep the normal map in GENERAL; sampling wants it read-only.
+            if let Some(map) = ripple_map {
+                rec.transition(map, Access::ComputeShaderWrite, Access::FragmentShaderRead);
+            }
             this.graph.execute(rec, timer.as_mut(), |pass, rec| {
                 let draws: &[Draw] = match this.work.get(&pass) {
                     Some(PassWork::Scene(p)) => this.scene_draws.get(p).map_or(&[], Vec::as_slice),
@@ -43,14 +54,20 @@ impl Renderer<'_> {
                 };
                 record_draws(rec, &this.library, draws, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
             })?;
+            if let Some(map) = ripple_map {
+                rec.transition(map, Access::FragmentShaderRead, Access::ComputeShaderWrite);
+            }
             rec.copy_image_to_buffer(display, &this.readback);
             rec.memory_barrier(Access::TransferWrite, Access::HostRead);
             Ok(())
         });
-        let timings = match (&recorded, &timer) {
+        let mut timings = match (&recorded, &timer) {
             (Ok(()), Some(t)) => t.read()?,
             _ => Vec::new(),
         };
+        if let (Some(ms), Some(_)) = (ripples_ms, &timer) {
+            timings.insert(0, PassTiming { name: RIPPLES_PASS.to_owned(), milliseconds: ms });
+        }
         self.timer = timer;
         recorded?;
         self.device.next_frame()?;

@@ -25,12 +25,15 @@ use std::time::Instant;
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::Scene;
 
-pub use report::{PassReport, RenderReport};
+pub use report::{PassReport, RenderReport, WaterReport};
 
 use crate::scene_gpu::AssetError;
 use crate::vulkan::{Device, DeviceOptions, Rgba8Image, RuntimeError};
 use report::median;
 use setup::Renderer;
+
+/// The name of the ripple simulation's timing among the passes.
+pub const RIPPLES_PASS: &str = "ripples";
 
 /// The chapter's device-memory budget for the whole demo.
 pub const MEMORY_BUDGET_BYTES: u64 = 256 << 20;
@@ -50,6 +53,8 @@ pub enum RenderError {
     MissingPostMaterial { material: String, pass: String },
     #[error("object `{object}`: {reason}")]
     Object { object: String, span: Range<usize>, reason: String },
+    #[error("the scene's [water] cannot run at {rate} frames per second: {source}")]
+    Water { source: crate::water::StabilityError, rate: f32, span: Range<usize> },
     #[error("{0}")]
     Scene(String),
     #[error(transparent)]
@@ -70,9 +75,10 @@ impl RenderError {
     /// Where in the scene file the problem is, when it belongs to an object.
     pub fn span(&self) -> Option<Range<usize>> {
         match self {
-            Self::UnknownMaterial { span, .. } | Self::MissingPermutation { span, .. } | Self::Object { span, .. } => {
-                Some(span.clone())
-            }
+            Self::UnknownMaterial { span, .. }
+            | Self::MissingPermutation { span, .. }
+            | Self::Object { span, .. }
+            | Self::Water { span, .. } => Some(span.clone()),
             _ => None,
         }
     }
@@ -81,6 +87,11 @@ impl RenderError {
         match self {
             Self::MissingPermutation { .. } | Self::MissingPostMaterial { .. } | Self::UnknownMaterial { .. } => Some(
                 "rebuild the pack from a library that has it (`downpour build`), or change the object's features"
+                    .to_owned(),
+            ),
+            Self::Water { .. } => Some(
+                "lower `wave_speed`, raise `spacing` or `scene.rate`, or use `crank_nicolson`; \
+                 the runtime never runs an unstable lattice"
                     .to_owned(),
             ),
             _ => None,
@@ -104,6 +115,10 @@ pub struct RenderOptions {
     pub texture_dirs: Vec<PathBuf>,
     /// Keep every frame's pixels in [`RenderOutput::frames`].
     pub keep_frames: bool,
+    /// Create every pass, render target, simulation and texture the frame graph knows, as if
+    /// every effect were on, without changing what is drawn: the unpruned side of the
+    /// device-memory comparison (`scripts/report_pruning.py`).
+    pub keep_unused: bool,
 }
 
 pub struct RenderOutput {
@@ -158,6 +173,24 @@ pub fn render_on(
         cache.save(path)?;
     }
     let info = device.info();
+    let water = renderer.water.as_ref().map(|w| {
+        let plan = w.plan_taken();
+        let (bytes, images) = renderer.water_memory.clone().unwrap_or_default();
+        let ms: Vec<f64> = gpu.iter().find(|(n, _)| n == RIPPLES_PASS).map(|(_, v)| v.clone()).unwrap_or_default();
+        WaterReport {
+            integrator: plan.integrator.to_string(),
+            size: w.simulation().desc().width,
+            frame_r: w.request().courant(),
+            r: plan.r,
+            limit: plan.limit,
+            growth: plan.growth,
+            substeps: plan.substeps,
+            sub_dt: plan.sub_dt,
+            gpu_ms_median: median(&ms),
+            bytes,
+            images: images.iter().map(|s| s.to_string()).collect(),
+        }
+    });
     let report = RenderReport {
         scene: scene.name.clone(),
         device: info.name.clone(),
@@ -181,6 +214,7 @@ pub fn render_on(
         pipelines: renderer.library.pipeline_count(),
         validation_messages: device.validation_messages().len(),
         files,
+        water,
     };
     if let Some(dir) = &options.out_dir {
         let write = |name: &str, text: String| {

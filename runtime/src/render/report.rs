@@ -14,6 +14,30 @@ pub struct PassReport {
     pub max_ms: f64,
 }
 
+/// The puddles' ripple simulation of a render: its stability plan and its cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaterReport {
+    pub integrator: String,
+    /// Lattice cells per side.
+    pub size: u32,
+    /// `c·dt/dx` of the whole frame step.
+    pub frame_r: f64,
+    /// `c·dt/dx` of one substep.
+    pub r: f64,
+    /// The closed-form limit on `r`, where the integrator has one.
+    pub limit: Option<f64>,
+    /// Growth factor per substep over every wavenumber (at most 1: stable).
+    pub growth: f64,
+    pub substeps: u32,
+    /// Seconds per substep.
+    pub sub_dt: f64,
+    /// GPU milliseconds of the simulation (seeding, substeps, normals), median over frames.
+    pub gpu_ms_median: f64,
+    /// Device memory the simulation added.
+    pub bytes: u64,
+    pub images: Vec<String>,
+}
+
 #[derive(Clone, Debug)]
 pub struct RenderReport {
     pub scene: String,
@@ -33,6 +57,8 @@ pub struct RenderReport {
     pub pipelines: usize,
     pub validation_messages: usize,
     pub files: Vec<PathBuf>,
+    /// The ripple simulation, when the scene runs one.
+    pub water: Option<WaterReport>,
 }
 
 pub(super) fn median(values: &[f64]) -> f64 {
@@ -79,6 +105,19 @@ impl RenderReport {
             "targets": self.targets,
             "pipelines": self.pipelines,
             "validation_messages": self.validation_messages,
+            "water": self.water.as_ref().map(|w| serde_json::json!({
+                "integrator": w.integrator,
+                "size": w.size,
+                "frame_r": w.frame_r,
+                "r": w.r,
+                "limit": w.limit,
+                "growth": w.growth,
+                "substeps_per_frame": w.substeps,
+                "sub_dt": w.sub_dt,
+                "gpu_ms_median": w.gpu_ms_median,
+                "bytes": w.bytes,
+                "images": w.images,
+            })),
         })
     }
 
@@ -103,6 +142,22 @@ impl RenderReport {
             ("budget (chapter)", self.budget_bytes),
         ] {
             s.push_str(&format!("| {what} | {:.2} |\n", mib(bytes)));
+        }
+        match &self.water {
+            Some(w) => s.push_str(&format!(
+                "\nRipples: {} on {}² cells, frame r = c·dt/dx = {:.4}, {} substeps per frame at r = {:.4} \
+                 (limit {}), growth {:.6} per substep, {:.3} ms GPU per frame (median), {:.2} MiB\n",
+                w.integrator,
+                w.size,
+                w.frame_r,
+                w.substeps,
+                w.r,
+                w.limit.map_or("none: checked numerically".to_owned(), |l| format!("{l:.4}")),
+                w.growth,
+                w.gpu_ms_median,
+                mib(w.bytes),
+            )),
+            None => s.push_str("\nRipples: no simulation\n"),
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
         s.push_str(&format!("Validation messages: {}\n", self.validation_messages));

@@ -22,6 +22,7 @@ use crate::shaders::{PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
 };
+use crate::water::{LatticeImages, PuddleWater, WaterError};
 
 /// Samplers every pass shares.
 struct Samplers {
@@ -59,10 +60,16 @@ pub(super) struct Renderer<'a> {
     pub(super) timer: Option<GpuTimer>,
     pub(super) readback: Buffer,
     pub(super) display: TargetId,
+    /// The puddles' ripple simulation, when the scene runs one.
+    pub(super) water: Option<PuddleWater>,
+    /// What the simulation added to device memory, and its images' names.
+    pub(super) water_memory: Option<(u64, Vec<&'static str>)>,
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
     _buffers: Vec<Buffer>,
     _fixed: Vec<Image>,
+    /// The lattice a render keeping unused resources allocates for a scene without ripples.
+    _unused_water: Option<LatticeImages>,
     _samplers: Samplers,
     _pool: DescriptorPool,
 }
@@ -102,7 +109,7 @@ impl<'a> Renderer<'a> {
             Some(path) => Some(PipelineCache::load(device, path)?),
             None => None,
         };
-        let mut library = PipelineLibrary::new(pack, cache);
+        let mut library = PipelineLibrary::new(Arc::clone(&pack), cache);
 
         // Permutations first: a scene the pack cannot draw fails before anything is loaded.
         let shadow_light = scene.lights.iter().filter(|l| l.casts_shadow).count();
@@ -116,10 +123,26 @@ impl<'a> Renderer<'a> {
         let any_caster = objects.iter().any(|o| o.shadow.is_some());
         let any_transparent = objects.iter().any(|o| o.color.0 == ScenePass::Transparent);
 
+        // The ripple plan before anything is created: an unstable [water] is the author's to fix.
+        let rate = if scene.rate > 0.0 { scene.rate } else { 24.0 };
+        if let Some(water) = scene.ripple_water() {
+            PuddleWater::plan(water, rate).map_err(|source| RenderError::Water {
+                source,
+                rate,
+                span: water.span.clone(),
+            })?;
+        }
+
         let mut builder = GraphBuilder::new(extent);
-        let lit = lighting::declare(&mut builder, any_caster, any_transparent);
-        let posts = post::declare(&mut builder, lit.hdr, scene);
+        if options.keep_unused {
+            builder.keep_unused();
+        }
+        let lit = lighting::declare(&mut builder, any_caster, any_transparent, options.keep_unused);
+        let mut posts = post::declare(&mut builder, lit.hdr, scene, options.keep_unused);
         builder.output(posts.display, Access::TransferRead);
+        // Passes the graph culls (unused ones kept for their targets) bind no pipeline.
+        let kept = builder.kept_passes()?;
+        posts.passes.retain(|p| kept.contains(&p.pass));
         let mut post_keys = Vec::new();
         for p in &posts.passes {
             let material = library.material(p.material).filter(|m| m.domain == "fullscreen").ok_or_else(|| {
@@ -133,6 +156,27 @@ impl<'a> Renderer<'a> {
             post_keys.push(key);
         }
         let graph = builder.build(device)?;
+
+        let before = device.memory_usage().total();
+        let water = match scene.ripple_water() {
+            Some(settings) => {
+                Some(PuddleWater::new(device, Arc::clone(&pack), settings, rate).map_err(|e| match e {
+                    WaterError::Stability(source) => RenderError::Water { source, rate, span: settings.span.clone() },
+                    WaterError::Runtime(e) => RenderError::Device(e),
+                })?)
+            }
+            None => None,
+        };
+        let unused_water = match (&water, options.keep_unused) {
+            (None, true) => {
+                let settings = scene.water.clone().unwrap_or_default();
+                Some(LatticeImages::new(device, PuddleWater::desc(&settings, rate))?)
+            }
+            _ => None,
+        };
+        let water_memory = water
+            .as_ref()
+            .map(|w| (device.memory_usage().total().saturating_sub(before), w.simulation().image_names()));
 
         // Meshes, once per file.
         let mut meshes: Vec<GpuMesh> = Vec::new();
@@ -308,6 +352,7 @@ impl<'a> Renderer<'a> {
             None => None,
         };
         let mut scene_draws: HashMap<ScenePass, Vec<Draw>> = HashMap::new();
+        let ripple_map = water.as_ref().map(PuddleWater::normal_map);
         for p in &planned {
             let object = &scene.objects[objects[p.object].object];
             let pipeline = library.get(&p.desc).ok_or_else(|| RenderError::Scene("pipeline missing".to_owned()))?;
@@ -318,6 +363,12 @@ impl<'a> Renderer<'a> {
             let reflection = library.reflection(entry.layout).clone();
             let (params_at, draw_at) = object_buffers[p.object];
             let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
+                // The puddles sample the one ripple simulation, whatever the default says.
+                if let (1, BindingKind::CombinedImageSampler, "ripple_normals", Some(map)) =
+                    (b.set, b.kind, b.name.as_str(), ripple_map)
+                {
+                    return Ok(Bound::Texture(map, &samplers.material));
+                }
                 Ok::<_, RenderError>(match (b.set, b.kind, b.name.as_str()) {
                     (0, BindingKind::UniformBuffer, _) => {
                         Bound::Uniform(if p.pass == ScenePass::Shadow { &shadow_globals } else { &camera_globals })
@@ -428,9 +479,12 @@ impl<'a> Renderer<'a> {
             timer,
             readback,
             display: posts.display,
+            water,
+            water_memory,
             _textures: textures,
             _buffers: buffers,
             _fixed: vec![rotation, no_shadow],
+            _unused_water: unused_water,
             _samplers: samplers,
             _pool: pool,
         })

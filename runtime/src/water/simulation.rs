@@ -105,7 +105,41 @@ pub struct RippleSimulation {
     ripple_sets: [[vk::DescriptorSet; 2]; 2],
     seed_sets: [vk::DescriptorSet; 2],
     normal_sets: [vk::DescriptorSet; 2],
-    timer: GpuTimer,
+    /// `None` on a device without timestamps: the lattice runs untimed.
+    timer: Option<GpuTimer>,
+}
+
+/// The simulation's images, as [`RippleSimulation::new`] creates them.
+pub struct LatticeImages {
+    pub lattice: [Image; 2],
+    pub iterates: [Image; 2],
+    pub drops: Image,
+    pub drops_width: u32,
+    pub normals: Image,
+}
+
+impl LatticeImages {
+    /// The lattice's images without pipelines: what a render that keeps unused resources
+    /// (`RenderOptions::keep_unused`) allocates when its pack cannot run the simulation.
+    pub fn new(device: &Device, desc: RippleDesc) -> Result<Self> {
+        let storage =
+            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::TRANSFER_DST;
+        let image = |name: &str, format, width, height, usage| {
+            Image::new(device, name, ImageDesc::flat(format, width, height, usage))
+        };
+        let (w, h) = (desc.width, desc.height);
+        let lattice =
+            [image("ripples A", LATTICE_FORMAT, w, h, storage)?, image("ripples B", LATTICE_FORMAT, w, h, storage)?];
+        let iterates = [
+            image("ripple iterate A", LATTICE_FORMAT, w, h, storage)?,
+            image("ripple iterate B", LATTICE_FORMAT, w, h, storage)?,
+        ];
+        let drops_width = desc.max_drops.clamp(1, 1024);
+        let drops_height = desc.max_drops.div_ceil(drops_width).max(1);
+        let drops = image("raindrops", vk::Format::R32G32B32A32_SFLOAT, drops_width, drops_height, storage)?;
+        let normals = image("ripple normals", NORMAL_FORMAT, w, h, storage | vk::ImageUsageFlags::SAMPLED)?;
+        Ok(Self { lattice, iterates, drops, drops_width, normals })
+    }
 }
 
 fn key_of(material: &str, axes: &[(&str, &str)]) -> PermutationKey {
@@ -131,22 +165,8 @@ impl RippleSimulation {
             library.pipeline(device, PipelineDesc { key: *key, targets: PassTargets::Compute })?;
         }
 
-        let storage =
-            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::TRANSFER_DST;
-        let image = |name: &str, format, width, height, usage| {
-            Image::new(device, name, ImageDesc::flat(format, width, height, usage))
-        };
-        let (w, h) = (desc.width, desc.height);
-        let lattice =
-            [image("ripples A", LATTICE_FORMAT, w, h, storage)?, image("ripples B", LATTICE_FORMAT, w, h, storage)?];
-        let iterates = [
-            image("ripple iterate A", LATTICE_FORMAT, w, h, storage)?,
-            image("ripple iterate B", LATTICE_FORMAT, w, h, storage)?,
-        ];
-        let drops_width = desc.max_drops.min(1024);
+        let LatticeImages { lattice, iterates, drops, drops_width, normals } = LatticeImages::new(device, desc)?;
         let drops_height = desc.max_drops.div_ceil(drops_width);
-        let drops = image("raindrops", vk::Format::R32G32B32A32_SFLOAT, drops_width, drops_height, storage)?;
-        let normals = image("ripple normals", NORMAL_FORMAT, w, h, storage | vk::ImageUsageFlags::SAMPLED)?;
 
         let lattice_bytes = desc.cells() as u64 * 8;
         let drop_bytes = u64::from(drops_width * drops_height) * 16;
@@ -212,7 +232,7 @@ impl RippleSimulation {
         // Zeros to start every image from: the upload buffer is large enough for each.
         let mut upload = upload;
         upload.write(0, &vec![0u8; upload.size() as usize])?;
-        let timer = GpuTimer::new(device, 1)?;
+        let timer = GpuTimer::new(device, 1).ok();
         let simulation = Self {
             desc,
             library,
@@ -273,6 +293,11 @@ impl RippleSimulation {
 
     fn normal_key(desc: RippleDesc) -> PermutationKey {
         key_of("water_normals", &[("boundary", desc.boundary.axis_value())])
+    }
+
+    /// The names of the simulation's images (as the device's memory accounting knows them).
+    pub fn image_names(&self) -> Vec<&'static str> {
+        vec!["ripples A", "ripples B", "ripple iterate A", "ripple iterate B", "raindrops", "ripple normals"]
     }
 
     pub fn desc(&self) -> &RippleDesc {
@@ -339,6 +364,19 @@ impl RippleSimulation {
 
     /// Adds every drop's splat to the heights.
     pub fn seed(&mut self, device: &Device, drops: &[Drop], shape: SplatShape) -> Result<()> {
+        if !self.upload_drops(drops)? {
+            return Ok(());
+        }
+        let count = drops.len() as u32;
+        let this = &*self;
+        device.submit_and_wait("seed raindrops", |rec| {
+            this.record_seed(rec, count, shape);
+            Ok(())
+        })
+    }
+
+    /// Writes the drops for the seeding kernel; `false` when there are none.
+    fn upload_drops(&mut self, drops: &[Drop]) -> Result<bool> {
         if drops.len() > self.desc.max_drops as usize {
             return Err(RuntimeError::InvalidDescription {
                 what: "raindrops",
@@ -346,30 +384,28 @@ impl RippleSimulation {
             });
         }
         if drops.is_empty() {
-            return Ok(());
+            return Ok(false);
         }
         let bytes: Vec<u8> =
             drops.iter().flat_map(|d| [d.x, d.y, d.mass, d.radius]).flat_map(f32::to_ne_bytes).collect();
         self.upload.write(0, &bytes)?;
-        let key = Self::seed_key(self.desc);
-        let pipeline = self.pipeline(key);
-        let size = [self.desc.width, self.desc.height, drops.len() as u32, self.drops_width];
+        Ok(true)
+    }
+
+    fn record_seed(&self, rec: &mut CommandRecorder, count: u32, shape: SplatShape) {
+        let pipeline = self.pipeline(Self::seed_key(self.desc));
+        let size = [self.desc.width, self.desc.height, count, self.drops_width];
         let push = push_constants(size, [shape.wavelength, shape.decay, 0.0, 0.0]);
-        let (frame_set, set) = (self.frame_sets[1], self.seed_sets[self.current]);
-        let (drops_image, upload) = (&self.drops, &self.upload);
         let groups = self.groups();
-        device.submit_and_wait("seed raindrops", |rec| {
-            rec.transition(drops_image, Access::ComputeShaderWrite, Access::TransferWrite);
-            rec.copy_buffer_to_image(upload, drops_image);
-            rec.transition(drops_image, Access::TransferWrite, Access::ComputeShaderWrite);
-            rec.bind_pipeline(&pipeline.pipeline);
-            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, frame_set);
-            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, set);
-            rec.push_constants(&pipeline.layout, &push);
-            rec.dispatch(groups[0], groups[1], 1);
-            rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
-            Ok(())
-        })
+        rec.transition(&self.drops, Access::ComputeShaderWrite, Access::TransferWrite);
+        rec.copy_buffer_to_image(&self.upload, &self.drops);
+        rec.transition(&self.drops, Access::TransferWrite, Access::ComputeShaderWrite);
+        rec.bind_pipeline(&pipeline.pipeline);
+        rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, self.frame_sets[1]);
+        rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, self.seed_sets[self.current]);
+        rec.push_constants(&pipeline.layout, &push);
+        rec.dispatch(groups[0], groups[1], 1);
+        rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
     }
 
     /// Plans the frame's step (refusing what is unstable) and takes it.
@@ -382,14 +418,18 @@ impl RippleSimulation {
             .into());
         }
         let plan = plan_substeps(request)?;
-        let args = StepArgs {
+        self.step(device, &Self::step_args(request, &plan), plan.substeps)?;
+        Ok(plan)
+    }
+
+    /// The kernel arguments of one substep of `plan`.
+    pub fn step_args(request: &StepRequest, plan: &StepPlan) -> StepArgs {
+        StepArgs {
             dt: plan.sub_dt,
             k: (request.wave_speed / request.spacing).powi(2),
             damping: request.damping,
             jacobi_iterations: plan.jacobi_iterations,
-        };
-        self.step(device, &args, plan.substeps)?;
-        Ok(plan)
+        }
     }
 
     /// `substeps` substeps with `args`, unchecked: callers outside tests use [`Self::advance`].
@@ -403,90 +443,141 @@ impl RippleSimulation {
     }
 
     fn submit_steps(&mut self, device: &Device, args: &StepArgs, substeps: u32, timed: bool) -> Result<f64> {
+        let mut timer = self.timer.take();
+        let this = &*self;
+        let mut current = self.current;
+        let submitted = device.submit_and_wait("ripple substeps", |rec| {
+            if let Some(timer) = timer.as_mut().filter(|_| timed) {
+                timer.reset(rec);
+                timer.begin(rec, "ripples")?;
+            }
+            current = this.record_substeps(rec, args, substeps);
+            if let Some(timer) = timer.as_mut().filter(|_| timed) {
+                timer.end(rec, "ripples")?;
+            }
+            Ok(())
+        });
+        self.timer = timer;
+        submitted?;
+        self.current = current;
+        self.read_timer(timed)
+    }
+
+    /// One frame of the puddles in one submission, timed as a whole: the drops' splats, the
+    /// substeps, then the normal map of the new heights. Returns the GPU milliseconds.
+    pub fn frame(
+        &mut self,
+        device: &Device,
+        drops: &[Drop],
+        shape: SplatShape,
+        args: &StepArgs,
+        substeps: u32,
+        normal_strength: f32,
+    ) -> Result<f64> {
+        let seeding = self.upload_drops(drops)?;
+        let count = drops.len() as u32;
+        let mut timer = self.timer.take();
+        let this = &*self;
+        let mut current = self.current;
+        let submitted = device.submit_and_wait("ripple frame", |rec| {
+            if let Some(timer) = timer.as_mut() {
+                timer.reset(rec);
+                timer.begin(rec, "ripples")?;
+            }
+            if seeding {
+                this.record_seed(rec, count, shape);
+            }
+            current = this.record_substeps(rec, args, substeps);
+            this.record_normals(rec, normal_strength, current);
+            if let Some(timer) = timer.as_mut() {
+                timer.end(rec, "ripples")?;
+            }
+            Ok(())
+        });
+        self.timer = timer;
+        submitted?;
+        self.current = current;
+        self.read_timer(true)
+    }
+
+    fn read_timer(&self, timed: bool) -> Result<f64> {
+        match (&self.timer, timed) {
+            (Some(timer), true) => Ok(timer.read()?.first().map_or(0.0, |t| t.milliseconds)),
+            _ => Ok(0.0),
+        }
+    }
+
+    /// Records `substeps` substeps from the current lattice; returns the lattice holding the
+    /// result.
+    fn record_substeps(&self, rec: &mut CommandRecorder, args: &StepArgs, substeps: u32) -> usize {
         let phases = Self::phases(self.desc.integrator);
-        let library = &self.library;
-        let pipelines: Vec<_> =
-            phases.iter().map(|&p| (p, pipeline_in(library, Self::ripple_key(self.desc, p)))).collect();
+        let pipelines: Vec<_> = phases.iter().map(|&p| (p, self.pipeline(Self::ripple_key(self.desc, p)))).collect();
         let size = [self.desc.width, self.desc.height, 0, 0];
         let push = push_constants(size, [args.dt as f32, args.k as f32, args.damping as f32, 0.0]);
         let groups = self.groups();
         let mut current = self.current;
         let frame_set = self.frame_sets[0];
         let sets = self.ripple_sets;
-        let timer = &mut self.timer;
-        device.submit_and_wait("ripple substeps", |rec| {
-            if timed {
-                timer.reset(rec);
-                timer.begin(rec, "ripples")?;
+        let mut bound = None;
+        let mut dispatch = |rec: &mut CommandRecorder, phase: Phase, set: vk::DescriptorSet| {
+            let pipeline = pipelines.iter().find(|(p, _)| *p == phase).map(|(_, p)| *p).expect("phase pipeline");
+            if bound != Some(phase) {
+                rec.bind_pipeline(&pipeline.pipeline);
+                rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, frame_set);
+                rec.push_constants(&pipeline.layout, &push);
+                bound = Some(phase);
             }
-            let mut bound = None;
-            let mut dispatch = |rec: &mut CommandRecorder, phase: Phase, set: vk::DescriptorSet| {
-                let pipeline = pipelines.iter().find(|(p, _)| *p == phase).map(|(_, p)| *p).expect("phase pipeline");
-                if bound != Some(phase) {
-                    rec.bind_pipeline(&pipeline.pipeline);
-                    rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, frame_set);
-                    rec.push_constants(&pipeline.layout, &push);
-                    bound = Some(phase);
-                }
-                rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, set);
-                rec.dispatch(groups[0], groups[1], 1);
-                rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
-            };
-            for _ in 0..substeps {
-                match phases[0] {
-                    Phase::Step => dispatch(rec, Phase::Step, sets[current][0]),
-                    _ => {
-                        // cn_rhs writes iterate A (direction 1); sweep k reads direction k % 2.
-                        dispatch(rec, Phase::CnRhs, sets[current][1]);
-                        for sweep in 0..args.jacobi_iterations {
-                            dispatch(rec, Phase::CnJacobi, sets[current][(sweep % 2) as usize]);
-                        }
-                        dispatch(rec, Phase::CnFinish, sets[current][(args.jacobi_iterations % 2) as usize]);
+            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, set);
+            rec.dispatch(groups[0], groups[1], 1);
+            rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
+        };
+        for _ in 0..substeps {
+            match phases[0] {
+                Phase::Step => dispatch(rec, Phase::Step, sets[current][0]),
+                _ => {
+                    // cn_rhs writes iterate A (direction 1); sweep k reads direction k % 2.
+                    dispatch(rec, Phase::CnRhs, sets[current][1]);
+                    for sweep in 0..args.jacobi_iterations {
+                        dispatch(rec, Phase::CnJacobi, sets[current][(sweep % 2) as usize]);
                     }
+                    dispatch(rec, Phase::CnFinish, sets[current][(args.jacobi_iterations % 2) as usize]);
                 }
-                current = 1 - current;
             }
-            if timed {
-                timer.end(rec, "ripples")?;
-            }
-            Ok(())
-        })?;
-        self.current = current;
-        if timed {
-            Ok(self.timer.read()?.first().map_or(0.0, |t| t.milliseconds))
-        } else {
-            Ok(0.0)
+            current = 1 - current;
         }
+        current
     }
 
     /// Writes the Sobel normal map of the current heights; `strength` scales heights to slopes.
     pub fn compute_normals(&mut self, device: &Device, strength: f32) -> Result<()> {
-        let pipeline = self.pipeline(Self::normal_key(self.desc));
-        let push = push_constants([self.desc.width, self.desc.height, 0, 0], [strength, 0.0, 0.0, 0.0]);
-        let (frame_set, set) = (self.frame_sets[2], self.normal_sets[self.current]);
-        let groups = self.groups();
+        let this = &*self;
         device.submit_and_wait("ripple normals", |rec| {
-            rec.bind_pipeline(&pipeline.pipeline);
-            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, frame_set);
-            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, set);
-            rec.push_constants(&pipeline.layout, &push);
-            rec.dispatch(groups[0], groups[1], 1);
-            rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
+            this.record_normals(rec, strength, this.current);
             Ok(())
         })
     }
 
+    fn record_normals(&self, rec: &mut CommandRecorder, strength: f32, current: usize) {
+        let pipeline = self.pipeline(Self::normal_key(self.desc));
+        let push = push_constants([self.desc.width, self.desc.height, 0, 0], [strength, 0.0, 0.0, 0.0]);
+        let groups = self.groups();
+        rec.bind_pipeline(&pipeline.pipeline);
+        rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 0, self.frame_sets[2]);
+        rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, 1, self.normal_sets[current]);
+        rec.push_constants(&pipeline.layout, &push);
+        rec.dispatch(groups[0], groups[1], 1);
+        rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
+    }
+
     fn pipeline(&self, key: PermutationKey) -> &MaterialPipeline {
-        pipeline_in(&self.library, key)
+        self.library
+            .get(&PipelineDesc { key, targets: PassTargets::Compute })
+            .expect("created in RippleSimulation::new")
     }
 
     fn groups(&self) -> [u32; 2] {
         [self.desc.width.div_ceil(GROUP), self.desc.height.div_ceil(GROUP)]
     }
-}
-
-fn pipeline_in(library: &PipelineLibrary, key: PermutationKey) -> &MaterialPipeline {
-    library.get(&PipelineDesc { key, targets: PassTargets::Compute }).expect("created in RippleSimulation::new")
 }
 
 /// `dispatch` of the generated compute stages: `uvec4 size; vec4 args;`.

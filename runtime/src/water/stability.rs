@@ -20,42 +20,9 @@
 //! mode inside the stable region with a margin, or returns a [`StabilityError`] that names `r`,
 //! the limit and the growth per step.
 
-use std::fmt;
-
-/// The ripple integrators, as the `integrator` axis of `water_ripples` names them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Integrator {
-    Euler,
-    SymplecticEuler,
-    Leapfrog,
-    CrankNicolson,
-}
-
-impl Integrator {
-    pub const ALL: [Integrator; 4] =
-        [Integrator::Euler, Integrator::SymplecticEuler, Integrator::Leapfrog, Integrator::CrankNicolson];
-
-    /// The axis value in `materials/water_ripples.toml`.
-    pub fn axis_value(self) -> &'static str {
-        match self {
-            Self::Euler => "euler",
-            Self::SymplecticEuler => "symplectic_euler",
-            Self::Leapfrog => "leapfrog",
-            Self::CrankNicolson => "crank_nicolson",
-        }
-    }
-
-    /// Whether the lattice's second channel holds the previous height rather than a velocity.
-    pub fn stores_previous_height(self) -> bool {
-        self == Self::Leapfrog
-    }
-}
-
-impl fmt::Display for Integrator {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.axis_value())
-    }
-}
+/// The ripple integrators, as the `integrator` axis of `water_ripples` names them (defined
+/// beside the scene's `[water]` settings, so compiler and runtime share it).
+pub use downpour_dsl::scene::Integrator;
 
 /// The lattice boundary, as the `boundary` axis names it (see `includes/water_ripples.glsl`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

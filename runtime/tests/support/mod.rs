@@ -141,6 +141,7 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
             rain: false,
             ripples: false,
         },
+        water: None,
         ambient: [0.08, 0.09, 0.11],
         lightmap_range: 16.0,
     }

@@ -12,7 +12,7 @@
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
 // include normal_map 7fd0fdbf (2 of 2 functions)
-// include wet 06c36365 (2 of 3 functions)
+// include wet 9f82b8e9 (2 of 5 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

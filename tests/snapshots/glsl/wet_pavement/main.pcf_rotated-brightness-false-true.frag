@@ -12,7 +12,7 @@
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
 // include normal_map 7fd0fdbf (2 of 2 functions)
-// include wet 06c36365 (3 of 3 functions)
+// include wet 9f82b8e9 (5 of 5 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -71,10 +71,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float porosity; // offset 28 (float)
     float fresnel_power; // offset 32 (float)
     float puddle_influence; // offset 36 (float)
+    float ripple_scale; // offset 40 (float)
+    float ripple_rotation; // offset 44 (angle)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
 layout(set = 1, binding = 3) uniform sampler2D puddle_depth;
+layout(set = 1, binding = 4) uniform sampler2D ripple_normals;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -153,16 +156,18 @@ layout(location = 0) out vec4 out_color;
 #include "normal_map.glsl"
 #include "wet.glsl"
 
-#line 34 "materials/wet_pavement.toml"
+#line 39 "materials/wet_pavement.toml"
 SurfaceOut surface(SurfaceIn s) {
     vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
     vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, s.uv0).rgb, params.normal_strength);
     float wetness = params.wetness;
     float rough = wet_roughness(params.roughness, wetness, params.porosity);
 #if PUDDLES
-    // Standing water is flat and nearly a mirror, and the ground under it is soaked.
+    // Standing water is nearly a mirror, rippled by the rain, and the ground under it is soaked.
     float puddle = puddle_coverage(texture(puddle_depth, s.uv0).r, params.puddle_influence);
-    n = dp_safe_normalize(mix(n, s.normal, puddle), s.normal);
+    vec2 ripple_uv = puddle_ripple_uv(s.world_pos, params.ripple_scale, params.ripple_rotation);
+    vec3 water = puddle_ripple_normal(s.normal, texture(ripple_normals, ripple_uv).rgb, params.ripple_rotation);
+    n = dp_safe_normalize(mix(n, water, puddle), s.normal);
     rough = mix(rough, WET_WATER_ROUGHNESS, puddle);
     wetness = max(wetness, puddle);
 #endif

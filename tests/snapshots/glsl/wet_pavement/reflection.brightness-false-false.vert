@@ -52,10 +52,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float porosity; // offset 28 (float)
     float fresnel_power; // offset 32 (float)
     float puddle_influence; // offset 36 (float)
+    float ripple_scale; // offset 40 (float)
+    float ripple_rotation; // offset 44 (angle)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
 layout(set = 1, binding = 3) uniform sampler2D puddle_depth;
+layout(set = 1, binding = 4) uniform sampler2D ripple_normals;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model

@@ -1,0 +1,106 @@
+//! The puddles' ripples in a render: a scene without ripples creates no simulation and no
+//! water images (its device memory shows it), the same scene with ripples creates exactly
+//! one; the ToyShop corner renders with its ripples on the validating device with no message
+//! and a finite lattice; and `keep_unused` allocates more memory without changing a pixel.
+
+mod common;
+mod support;
+
+use std::sync::Arc;
+
+use downpour_dsl::pack::Pack;
+use downpour_dsl::scene::{Scene, Water};
+use downpour_runtime::render::{render_on, RenderOptions, RenderOutput};
+use downpour_runtime::water::PuddleWater;
+
+fn committed_scene(name: &str) -> Scene {
+    let path = support::repo_root().join("scenes").join(name).join("scene.toml");
+    downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()))
+}
+
+fn options(frames: u32, size: [u32; 2]) -> RenderOptions {
+    let root = support::repo_root();
+    RenderOptions {
+        frames: Some(frames),
+        size: Some(size),
+        texture_dirs: vec![root.join("materials"), root.join("assets")],
+        keep_frames: true,
+        ..RenderOptions::default()
+    }
+}
+
+/// Renders on a fresh validating device, which must report nothing.
+fn render(pack: &Arc<Pack>, scene: &Scene, options: &RenderOptions) -> RenderOutput {
+    let device = common::validating_device();
+    let out = render_on(&device, scene, Arc::clone(pack), options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+    assert_eq!(out.report.validation_messages, 0);
+    common::finish(device);
+    out
+}
+
+#[test]
+fn only_a_scene_with_ripples_creates_the_simulation_and_its_images() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+    let dry = committed_scene("test_plane");
+    assert!(dry.ripple_water().is_none());
+    let without = render(&pack, &dry, &options(1, [64, 36])).report;
+    assert!(without.water.is_none(), "{:?}", without.water);
+    assert!(!without.passes.iter().any(|p| p.name == "ripples"), "a ripples timing without ripples");
+
+    let mut wet = dry.clone();
+    wet.effects.ripples = true;
+    wet.water = Some(Water { size: 128, ..Water::default() });
+    let with = render(&pack, &wet, &options(1, [64, 36])).report;
+    let water = with.water.as_ref().expect("a water report");
+    assert_eq!(water.images.len(), 6, "{:?}", water.images);
+    // Four rg32f lattices and an rgba8 normal map at least.
+    let lattice_bytes = 128 * 128 * (4 * 8 + 4);
+    assert!(water.bytes >= lattice_bytes, "the simulation added {} bytes", water.bytes);
+    let grown = with.memory.total() - without.memory.total();
+    assert!(grown >= lattice_bytes, "device memory grew by {grown} bytes with ripples");
+    assert!(with.passes.iter().any(|p| p.name == "ripples"));
+}
+
+#[test]
+fn the_toyshop_ripples_run_clean_and_stay_finite() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+    let scene = committed_scene("toyshop");
+    let water = scene.ripple_water().expect("the toyshop has ripples").clone();
+    let out = render(&pack, &scene, &options(3, [160, 90]));
+    let report = out.report.water.as_ref().expect("a water report");
+    assert_eq!(report.integrator, "leapfrog");
+    assert!(report.substeps >= 2, "{report:?}");
+    assert!(report.growth <= 1.0 + 1e-12 && report.limit.is_some_and(|l| report.r <= l), "{report:?}");
+    assert!(report.gpu_ms_median.is_finite() && report.gpu_ms_median >= 0.0);
+    assert_eq!(out.frames.len(), 3);
+
+    // The same simulation, run for a second of rain on its own, keeps finite heights.
+    let device = common::validating_device();
+    let mut puddles = PuddleWater::new(&device, Arc::clone(&pack), &water, scene.rate).expect("the toyshop's plan");
+    for _ in 0..scene.rate as u32 {
+        puddles.frame(&device).expect("a ripple frame");
+    }
+    let (z, w) = puddles.simulation().read(&device).expect("read the lattice");
+    assert!(z.iter().chain(&w).all(|v| v.is_finite()), "non-finite heights");
+    assert!(z.iter().any(|v| *v != 0.0), "no drop reached the lattice");
+    let normals = puddles.simulation().read_normals(&device).expect("read the normals");
+    assert!(normals.chunks_exact(4).any(|n| n[..3] != [128, 128, 255]), "the normal map stayed flat");
+    drop(puddles);
+    common::finish(device);
+}
+
+#[test]
+fn keep_unused_allocates_more_and_draws_the_same() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+    let scene = committed_scene("test_plane");
+    let pruned = render(&pack, &scene, &options(1, [64, 36]));
+    let everything = render(&pack, &scene, &RenderOptions { keep_unused: true, ..options(1, [64, 36]) });
+    let (a, b) = (pruned.report.memory.total(), everything.report.memory.total());
+    assert!(b > a, "keep_unused holds {b} bytes, pruned {a}");
+    assert!(everything.report.targets.len() > pruned.report.targets.len(), "{:?}", everything.report.targets);
+    assert!(everything.report.water.is_none(), "keep_unused must not run a simulation the scene lacks");
+    assert!(pruned.frames[0].pixels == everything.frames[0].pixels, "keep_unused changed what is drawn");
+}
