@@ -107,6 +107,15 @@ def main():
         t, nfiles = baseline(flat, spv)
         base.append(t)
 
+    # What one compiler process costs before it sees a real shader: start-up and glslang's
+    # built-in symbol tables, paid once per process.
+    trivial = work / "trivial.comp"
+    trivial.write_text("#version 450\nlayout(local_size_x = 1) in;\nvoid main() {}\n")
+    startup = []
+    for _ in range(5):
+        t, _ = timed(["glslangValidator", "-V", "-o", str(work / "trivial.spv"), str(trivial)])
+        startup.append(t)
+
     med = statistics.median
     cpu = platform.processor() or platform.machine()
     try:
@@ -138,8 +147,10 @@ def main():
         f"An edit to one material recompiled **{max(edit_compiled)}** of {cold_report['compile']['unique_sources']} sources.",
         "",
         "Why the cold build is faster than the baseline: the baseline starts one compiler process per",
-        "stage and compiles every stage, including the ones whose generated source is identical to",
-        "another's; `downpour build` compiles each distinct source once, in-process, on a thread pool.",
+        f"stage, and one process compiling an empty compute shader already takes {med(startup) * 1000:.0f} ms",
+        "(median of 5: process start and glslang's built-in symbol tables, which an in-process compiler",
+        "builds once); and it compiles every stage, including those whose generated source is identical",
+        "to another's, where `downpour build` compiles each distinct source once, on a thread pool.",
         f"The baseline compiles the flattened sources and so does no generation work at all ({validator}).",
         "",
     ]
