@@ -44,7 +44,12 @@ def timed_build(extra, out, runs):
 
 def source_stats(folder):
     files = [p for p in Path(folder).rglob("*") if p.is_file()]
-    return sum(len(p.read_bytes()) for p in files), sum(p.read_text().count("\n") for p in files), len(files)
+    return sum(len(p.read_bytes()) for p in files), sum(code_lines(p.read_text()) for p in files), len(files)
+
+
+def code_lines(text):
+    # Pruning blanks removed functions (line numbers stay right for diagnostics): count the rest.
+    return sum(1 for line in text.splitlines() if line.strip())
 
 
 def render_memory(scene, pack, work, extra):
@@ -81,7 +86,7 @@ def main():
             for f in sorted(p for p in whole.rglob("*") if p.is_file()):
                 rel = f.relative_to(whole)
                 a, b = f.read_text(), (pruned / rel).read_text()
-                shader_rows.append(f"| `{rel}` | {a.count(chr(10))} → {b.count(chr(10))} | {len(a):,} → {len(b):,} |")
+                shader_rows.append(f"| `{rel}` | {code_lines(a)} → {code_lines(b)} | {len(a):,} → {len(b):,} |")
         used = render_memory(scene, pack, work, [])
         everything = render_memory(scene, pack, work, ["--keep-unused"])
         memory_rows.append(
@@ -105,7 +110,8 @@ def main():
         "",
         "## Shader code: whole include modules against the functions each stage reaches",
         "",
-        "Lines and bytes of the scene's stages with their include modules inlined (what glslang reads);",
+        "Non-blank lines and bytes of the scene's stages with their include modules inlined (what",
+        "glslang reads; removed functions leave blank lines so that line numbers stay right);",
         "the SPIR-V is the same either way (`tests/pruning.rs` compiles both and compares).",
         "",
         "| scene | stages | lines | bytes | removed |",
@@ -123,6 +129,10 @@ def main():
         "| scene | render targets | textures | buffers | total |",
         "|---|---:|---:|---:|---:|",
         *memory_rows,
+        "",
+        "The small scenes turn off shadows, glow or ripples, and do not get the 1024² shadow map, the",
+        "glow chain or the ripple lattice; the ToyShop corner turns every effect on, so all of its",
+        "passes are needed and pruning saves there in permutations, pack bytes and compile time only.",
         "",
     ]
     (ROOT / "book/src/reports/pruning.md").write_text("\n".join(lines))
