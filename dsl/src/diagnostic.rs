@@ -152,6 +152,31 @@ impl fmt::Display for Diagnostic {
     }
 }
 
+/// Parse a TOML document keeping the span of every key and value. An empty file is an error
+/// (`empty_hint` says what the file needs), and so is malformed TOML, at its position.
+pub fn parse_toml<'a>(
+    file: &'a Arc<SourceFile>,
+    what: &str,
+    empty_hint: &str,
+) -> Result<toml::Spanned<toml::de::DeTable<'a>>, Diagnostic> {
+    let text = file.text.as_str();
+    if text.trim().is_empty() {
+        return Err(Diagnostic::at(file, 0..0, format!("the {what} file is empty")).with_hint(empty_hint));
+    }
+    toml::de::DeTable::parse(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let message = e.message().trim().to_string();
+        if message == "duplicate key" {
+            let key = text.get(span.clone()).unwrap_or("").trim();
+            Diagnostic::at(file, span, format!("duplicate key `{key}`"))
+                .with_label("defined a second time here")
+                .with_hint("each key appears once in its table: remove or rename one of them")
+        } else {
+            Diagnostic::at(file, span, format!("malformed TOML: {message}")).with_label("here")
+        }
+    })
+}
+
 /// Every problem found in one run, in the order they were found (files in sorted order).
 #[derive(Debug, Clone, Default)]
 pub struct Diagnostics(pub Vec<Diagnostic>);

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
-use crate::diagnostic::{Diagnostic, Diagnostics, SourceFile};
+use crate::diagnostic::{parse_toml, Diagnostic, Diagnostics, SourceFile};
 use crate::material::*;
 
 type Entry<'a, 'i> = (&'a Spanned<std::borrow::Cow<'i, str>>, &'a Spanned<DeValue<'i>>);
@@ -19,27 +19,8 @@ type Entry<'a, 'i> = (&'a Spanned<std::borrow::Cow<'i, str>>, &'a Spanned<DeValu
 /// may name.
 pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result<Material, Diagnostics> {
     let mut cx = Cx { file: file.clone(), diags: Diagnostics::default() };
-    let text = file.text.as_str();
-    if text.trim().is_empty() {
-        return Err(Diagnostic::at(&file, 0..0, "the material file is empty")
-            .with_hint("a material needs at least a [material] table with `domain` and `passes`")
-            .into());
-    }
-    let doc = match DeTable::parse(text) {
-        Ok(doc) => doc,
-        Err(e) => {
-            let span = e.span().unwrap_or(0..0);
-            let message = e.message().trim().to_string();
-            if message == "duplicate key" {
-                let key = text.get(span.clone()).unwrap_or("").trim();
-                return Err(Diagnostic::at(&file, span, format!("duplicate key `{key}`"))
-                    .with_label("defined a second time here")
-                    .with_hint("each key appears once in its table: remove or rename one of them")
-                    .into());
-            }
-            return Err(Diagnostic::at(&file, span, format!("malformed TOML: {message}")).with_label("here").into());
-        }
-    };
+    let doc = parse_toml(&file, "material", "a material needs at least a [material] table with `domain` and `passes`")
+        .map_err(Diagnostics::from)?;
     let root = doc.get_ref();
     let stem =
         std::path::Path::new(&file.name).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();

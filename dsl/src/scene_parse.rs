@@ -32,7 +32,7 @@ use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 use crate::build::read_source;
-use crate::diagnostic::{Diagnostic, Diagnostics, SourceFile};
+use crate::diagnostic::{parse_toml, Diagnostic, Diagnostics, SourceFile};
 use crate::parse::closest;
 use crate::scene::*;
 
@@ -56,20 +56,12 @@ pub fn load_scene(path: &Path) -> Result<Scene, Diagnostics> {
 
 /// Parse and validate a scene file. Relative paths in it are resolved against `root`.
 pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagnostics> {
-    let text = file.text.as_str();
-    if text.trim().is_empty() {
-        return Err(Diagnostic::at(&file, 0..0, "the scene file is empty")
-            .with_hint("a scene needs at least [scene], [camera] with one [[camera.keys]], and [[objects]]")
-            .into());
-    }
-    let doc = match DeTable::parse(text) {
-        Ok(doc) => doc,
-        Err(e) => {
-            let span = e.span().unwrap_or(0..0);
-            let message = e.message().trim().to_string();
-            return Err(Diagnostic::at(&file, span, format!("malformed TOML: {message}")).with_label("here").into());
-        }
-    };
+    let doc = parse_toml(
+        &file,
+        "scene",
+        "a scene needs at least [scene], [camera] with one [[camera.keys]], and [[objects]]",
+    )
+    .map_err(Diagnostics::from)?;
     let mut cx = Cx { file: file.clone(), diags: Diagnostics::default() };
     let default_name = root.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     let mut header = Header {
