@@ -200,3 +200,33 @@ fn scene_permutation_lists_match_snapshots() {
         );
     }
 }
+
+/// The scene's `[water]` integrator picks the ripple permutations: Crank–Nicolson needs its
+/// three phases (right-hand side, Jacobi sweep, finish), leapfrog its single step.
+#[test]
+fn the_water_integrator_selects_the_ripple_permutations() {
+    let text = |integrator: &str| {
+        format!(
+            "{ONE_OBJECT}ripples = true\n\n[water]\nintegrator = \"{integrator}\"\nsize = 64\nspacing = 0.05\n\
+             wave_speed = 0.5\ndamping = 0.5\njacobi_sweeps = 8\n"
+        )
+    };
+    let phases = |integrator: &str| -> BTreeSet<String> {
+        let plan = build::plan_for_scene(library(), &scene_from(&text(integrator)), 1000).unwrap();
+        plan.permutations
+            .iter()
+            .filter(|p| plan.library.materials[p.material].name == "water_ripples")
+            .map(|p| {
+                let m = &plan.library.materials[p.material];
+                let axes = p.permutation.live_axes(m);
+                assert!(axes.contains(&("integrator", integrator.to_string())), "{axes:?}");
+                axes.iter().find(|(a, _)| *a == "phase").map(|(_, v)| v.clone()).unwrap_or_default()
+            })
+            .collect()
+    };
+    assert_eq!(phases("leapfrog"), ["step".to_string()].into_iter().collect());
+    assert_eq!(
+        phases("crank_nicolson"),
+        ["cn_finish", "cn_jacobi", "cn_rhs"].into_iter().map(str::to_string).collect()
+    );
+}
