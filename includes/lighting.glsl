@@ -4,7 +4,8 @@
 // inputs:  world position, unit normal, unit view direction (surface towards eye), perceptual
 //          roughness 0..1, pixel position (for the rotated shadow kernel), lightmap uv1;
 //          lightmap (RGBS, range frame.ambient.w), frame.ambient.rgb, frame.sun_dir (xyz
-//          towards the light, w intensity), frame.sun_color, frame.light_count.x,
+//          towards the light, w intensity), frame.sun_color, frame.sun_pos and frame.sun_cone
+//          (a spot or point shadow light's position, cone and range), frame.light_count.x,
 //          frame.point_lights ([2i] xyz position, w radius; [2i + 1] rgb colour, w intensity).
 // outputs: struct Lighting { diffuse, specular }; lightmap_radiance, light_sun, light_points,
 //          light_dynamic, specular_ggx, MAX_POINT_LIGHTS.
@@ -57,12 +58,27 @@ float specular_ggx(vec3 n, vec3 v, vec3 l, float roughness) {
     return d * vis * ndl;
 }
 
-// The single shadowing light (the sun, or the street lamp that casts the shadow map).
+// The single shadowing light: the sun (directional), or the street lamp that casts the shadow
+// map (a spot or point light, with the same range window and cone as the baker's lights).
 Lighting light_sun(vec3 world_pos, vec3 n, vec3 v, float roughness, vec2 pixel) {
     vec3 l = dp_safe_normalize(frame.sun_dir.xyz, vec3(0.0, 1.0, 0.0));
+    float falloff = 1.0;
+    if (frame.sun_pos.w > 0.5) {
+        vec3 to_light = frame.sun_pos.xyz - world_pos;
+        vec3 spot_axis = -l;
+        l = dp_safe_normalize(to_light, n);
+        float range = frame.sun_cone.z;
+        if (range > 0.0) {
+            float x = saturate(dot(to_light, to_light) / (range * range));
+            falloff = (1.0 - x) * (1.0 - x);
+        }
+        if (frame.sun_cone.x < frame.sun_cone.y) {
+            falloff *= smoothstep(frame.sun_cone.x, frame.sun_cone.y, dot(-l, spot_axis));
+        }
+    }
     float ndl = saturate(dot(n, l));
-    vec3 radiance = max(frame.sun_color.rgb, vec3(0.0)) * max(frame.sun_dir.w, 0.0);
-    float lit = ndl > 0.0 ? shadow_sun(world_pos, ndl, pixel) : 0.0;
+    vec3 radiance = max(frame.sun_color.rgb, vec3(0.0)) * max(frame.sun_dir.w, 0.0) * falloff;
+    float lit = ndl > 0.0 && falloff > 0.0 ? shadow_sun(world_pos, ndl, pixel) : 0.0;
     Lighting o;
     o.diffuse = dp_sanitize(radiance * (ndl * lit));
     o.specular = dp_sanitize(radiance * (specular_ggx(n, v, l, roughness) * lit));

@@ -225,6 +225,17 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
             let intensity = if sun.bake { 0.0 } else { sun.intensity.max(0.0) };
             put("sun_dir", &[towards.0[0], towards.0[1], towards.0[2], intensity]);
             put("sun_color", &[sun.color[0], sun.color[1], sun.color[2], 0.0]);
+            // A spot or point shadow light falls off with range and cone as the baker's do.
+            let local = if sun.kind == LightKind::Directional { 0.0 } else { 1.0 };
+            put("sun_pos", &[sun.position[0], sun.position[1], sun.position[2], local]);
+            let (outer, inner) = match sun.kind {
+                LightKind::Spot => {
+                    let half = sun.cone.to_radians();
+                    (half.cos(), (0.8 * half).cos())
+                }
+                _ => (0.0, 0.0),
+            };
+            put("sun_cone", &[outer, inner, if local > 0.0 { sun.radius.max(0.0) } else { 0.0 }, 0.0]);
         }
         None => put("sun_dir", &[0.0, 1.0, 0.0, 0.0]),
     }

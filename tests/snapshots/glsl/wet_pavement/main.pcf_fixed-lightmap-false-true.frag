@@ -8,7 +8,7 @@
 // include hdr 942960f5 (2 of 8 functions)
 // include shadow 8398ff79 (6 of 6 functions)
 // include lightning 0ef3d890 (3 of 4 functions)
-// include lighting d39b78ee (5 of 5 functions)
+// include lighting 9278f796 (5 of 5 functions)
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
 // include normal_map 7fd0fdbf (2 of 2 functions)
@@ -46,6 +46,8 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     vec4 camera_pos;         // xyz world position
     vec4 sun_dir;            // xyz direction towards the shadowing light, w intensity
     vec4 sun_color;          // rgb linear HDR colour
+    vec4 sun_pos;            // xyz position of the shadowing light; w 1 for a spot or point light, 0 for directional
+    vec4 sun_cone;           // x cos of the spot's half-angle, y cos of 0.8 of it (full intensity), z range (0: none)
     vec4 ambient;            // rgb ambient term, w lightmap RGBS range (16 in ToyShop)
     vec4 fog_color;          // rgb fog colour
     vec4 fog_params;         // x start, y end, z max fog, w glow added by fog (listing 2)
