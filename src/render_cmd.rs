@@ -127,7 +127,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     let r = &output.report;
     eprintln!(
         "rendered {} frames of {} at {}x{} on {}: GPU {:.2} ms, CPU {:.2} ms per frame (median); \
-         {:.1} MiB of {:.0} MiB device memory; {} validation messages → {}",
+         {:.1} MiB of {:.0} MiB device memory; {} → {}",
         r.frames,
         r.scene,
         r.width,
@@ -137,7 +137,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         r.cpu_ms_median(),
         r.memory.total() as f64 / (1 << 20) as f64,
         r.budget_bytes as f64 / (1 << 20) as f64,
-        r.validation_messages,
+        if args.validate { format!("{} validation messages", r.validation_messages) } else { "validation off".into() },
         args.out.display()
     );
     if args.validate && r.validation_messages > 0 {
