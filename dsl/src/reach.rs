@@ -3,8 +3,10 @@
 //! the runtime checks the same set against the pack before its first frame.
 //!
 //! * Each object binds its material in every pass the scene runs that the material takes
-//!   part in: `main` (or `transparent`), `depth` when the scene has shadows and the object
-//!   casts one, `reflection` when the scene has reflections.
+//!   part in: one colour pass (`main`, or `transparent` for a blended material), `depth` when
+//!   the scene has shadows and the object casts one, `reflection` when the scene has
+//!   reflections. The runtime picks the colour pass by the same rule
+//!   (`runtime/src/passes/lighting.rs`).
 //! * In each of those passes, an axis the object fixes under `features` takes that value, an
 //!   axis listed under `switchable` takes every value (the runtime may switch it), and any other
 //!   axis takes its first value. Axes that do not apply to the pass are not part of it.
@@ -120,14 +122,19 @@ impl Needed {
     }
 }
 
-/// The passes a scene runs for an object's material.
+/// The passes a scene runs for an object's material: one colour pass (`transparent` for a
+/// blended material that has it, or when it has no `main`; `main` otherwise), `depth` when the
+/// scene has shadows and the object casts one, `reflection` when the scene has reflections.
 fn object_passes(scene: &Scene, material: &Material, casts_shadow: bool) -> Vec<Pass> {
+    let has = |p: Pass| material.passes.contains(&p);
+    let blended = material.blend != crate::material::Blend::Opaque;
+    let color = if has(Pass::Transparent) && (blended || !has(Pass::Main)) { Pass::Transparent } else { Pass::Main };
     material
         .passes
         .iter()
         .copied()
-        .filter(|p| match p {
-            Pass::Main | Pass::Transparent => true,
+        .filter(|&p| match p {
+            Pass::Main | Pass::Transparent => p == color,
             Pass::Depth => scene.effects.shadows && casts_shadow,
             Pass::Reflection => scene.effects.reflections,
             Pass::Post | Pass::Simulate => false,
