@@ -2,10 +2,7 @@
 
 mod common;
 
-use downpour_runtime::vulkan::{
-    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
-    DescriptorWrite, Pipeline, PipelineLayout, ShaderStages,
-};
+use downpour_runtime::vulkan::Access;
 
 const COUNT: u32 = 1000;
 
@@ -22,38 +19,21 @@ void main() {
 #[test]
 fn compute_shader_fills_a_buffer() {
     let device = common::validating_device();
-    let spirv = common::compile(glslang::ShaderStage::Compute, SHADER);
-    let layout = PipelineLayout::new(
-        &device,
-        &[DescriptorBindingDesc {
-            set: 0,
-            binding: 0,
-            kind: DescriptorKind::StorageBuffer,
-            stages: ShaderStages::COMPUTE,
-        }],
-        8,
-    )
-    .expect("layout");
-    let pipeline = Pipeline::compute(&device, "squares", &spirv, &layout, None).expect("pipeline");
-    let values = Buffer::new(&device, "squares", BufferDesc::readback(u64::from(COUNT) * 4)).expect("buffer");
-    let mut pool = DescriptorPool::new(&device, 1, 1).expect("pool");
-    let set = pool.allocate(&layout, 0).expect("set");
-    write_descriptor_set(&device, set, &[DescriptorWrite::StorageBuffer { binding: 0, buffer: &values }]);
+    let kernel = common::BufferKernel::new(&device, "squares", SHADER, u64::from(COUNT) * 4, 8);
 
     let offset = 7u32;
     let params: Vec<u8> = [COUNT, offset].iter().flat_map(|v| v.to_ne_bytes()).collect();
     device
         .submit_and_wait("squares", |rec| {
-            rec.bind_pipeline(&pipeline);
-            rec.bind_descriptor_set(&pipeline, &layout, 0, set);
-            rec.push_constants(&layout, &params);
+            kernel.bind(rec);
+            rec.push_constants(&kernel.layout, &params);
             rec.dispatch(COUNT.div_ceil(64), 1, 1);
             rec.memory_barrier(Access::ComputeShaderWrite, Access::HostRead);
             Ok(())
         })
         .expect("dispatch");
 
-    let bytes = values.mapped().expect("mapped");
+    let bytes = kernel.values.mapped().expect("mapped");
     let read: Vec<u32> = bytes.chunks_exact(4).map(|c| u32::from_ne_bytes([c[0], c[1], c[2], c[3]])).collect();
     assert_eq!(read.len(), COUNT as usize);
     for (i, &v) in read.iter().enumerate() {
@@ -61,7 +41,7 @@ fn compute_shader_fills_a_buffer() {
         assert_eq!(v, i * i + offset, "value {i}");
     }
 
-    drop((pool, values, pipeline, layout));
+    drop(kernel);
     common::finish(device);
 }
 
@@ -95,27 +75,10 @@ fn a_fence_wait_past_the_timeout_is_an_error_not_a_hang() {
         ..Default::default()
     })
     .expect("device");
-    let spirv = common::compile(glslang::ShaderStage::Compute, BUSY);
-    let layout = PipelineLayout::new(
-        &device,
-        &[DescriptorBindingDesc {
-            set: 0,
-            binding: 0,
-            kind: DescriptorKind::StorageBuffer,
-            stages: ShaderStages::COMPUTE,
-        }],
-        0,
-    )
-    .expect("layout");
-    let pipeline = Pipeline::compute(&device, "busy", &spirv, &layout, None).expect("pipeline");
-    let values = Buffer::new(&device, "busy", BufferDesc::readback(64 * 64 * 4)).expect("buffer");
-    let mut pool = DescriptorPool::new(&device, 1, 1).expect("pool");
-    let set = pool.allocate(&layout, 0).expect("set");
-    write_descriptor_set(&device, set, &[DescriptorWrite::StorageBuffer { binding: 0, buffer: &values }]);
+    let kernel = common::BufferKernel::new(&device, "busy", BUSY, 64 * 64 * 4, 0);
     let err = device
         .submit_and_wait("busy work", |rec| {
-            rec.bind_pipeline(&pipeline);
-            rec.bind_descriptor_set(&pipeline, &layout, 0, set);
+            kernel.bind(rec);
             rec.dispatch(64, 1, 1);
             Ok(())
         })
@@ -127,6 +90,6 @@ fn a_fence_wait_past_the_timeout_is_an_error_not_a_hang() {
     assert!(matches!(again, downpour_runtime::RuntimeError::Timeout { .. }), "{again:?}");
     // The work was slow, not hung: teardown's bounded wait sees it finish and destroys the
     // device normally, which validation checks for leaks.
-    drop((pool, values, pipeline, layout));
+    drop(kernel);
     common::finish(device);
 }

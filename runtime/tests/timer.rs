@@ -2,10 +2,7 @@
 
 mod common;
 
-use downpour_runtime::vulkan::{
-    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
-    DescriptorWrite, GpuTimer, Pipeline, PipelineLayout, ShaderStages,
-};
+use downpour_runtime::vulkan::{Access, GpuTimer};
 
 const SHADER: &str = r#"#version 450
 layout(local_size_x = 64) in;
@@ -21,31 +18,14 @@ void main() {
 #[test]
 fn timer_measures_passes_in_finite_non_negative_milliseconds() {
     let device = common::validating_device();
-    let spirv = common::compile(glslang::ShaderStage::Compute, SHADER);
-    let layout = PipelineLayout::new(
-        &device,
-        &[DescriptorBindingDesc {
-            set: 0,
-            binding: 0,
-            kind: DescriptorKind::StorageBuffer,
-            stages: ShaderStages::COMPUTE,
-        }],
-        0,
-    )
-    .expect("layout");
-    let pipeline = Pipeline::compute(&device, "busy", &spirv, &layout, None).expect("pipeline");
-    let values = Buffer::new(&device, "busy", BufferDesc::readback(64 * 256 * 4)).expect("buffer");
-    let mut pool = DescriptorPool::new(&device, 1, 1).expect("pool");
-    let set = pool.allocate(&layout, 0).expect("set");
-    write_descriptor_set(&device, set, &[DescriptorWrite::StorageBuffer { binding: 0, buffer: &values }]);
+    let kernel = common::BufferKernel::new(&device, "busy", SHADER, 64 * 256 * 4, 0);
 
     let mut timer = GpuTimer::new(&device, 4).expect("timer");
     device
         .submit_and_wait("timed", |rec| {
             timer.reset(rec);
             timer.begin(rec, "busy")?;
-            rec.bind_pipeline(&pipeline);
-            rec.bind_descriptor_set(&pipeline, &layout, 0, set);
+            kernel.bind(rec);
             rec.dispatch(256, 1, 1);
             timer.end(rec, "busy")?;
             timer.begin(rec, "empty")?;
@@ -62,7 +42,7 @@ fn timer_measures_passes_in_finite_non_negative_milliseconds() {
         assert!(t.milliseconds.is_finite() && t.milliseconds >= 0.0, "{}: {} ms", t.name, t.milliseconds);
     }
 
-    drop((timer, pool, values, pipeline, layout));
+    drop((timer, kernel));
     common::finish(device);
 }
 

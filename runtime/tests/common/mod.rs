@@ -47,3 +47,41 @@ pub fn assert_no_messages(messages: &[ValidationMessage]) {
         messages.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n")
     );
 }
+
+/// A compute kernel over one storage buffer (set 0, binding 0), ready to dispatch: the
+/// setup the compute, timer and timeout tests share.
+pub struct BufferKernel {
+    pub layout: downpour_runtime::vulkan::PipelineLayout,
+    pub pipeline: downpour_runtime::vulkan::Pipeline,
+    pub values: downpour_runtime::vulkan::Buffer,
+    pub pool: downpour_runtime::vulkan::DescriptorPool,
+    pub set: downpour_runtime::vulkan::vk::DescriptorSet,
+}
+
+impl BufferKernel {
+    /// Compile `source`, and bind a host-readable buffer of `bytes` to it; `push_bytes` of push
+    /// constants.
+    pub fn new(device: &Device, name: &str, source: &str, bytes: u64, push_bytes: u32) -> Self {
+        use downpour_runtime::vulkan::*;
+        let spirv = compile(glslang::ShaderStage::Compute, source);
+        let binding = DescriptorBindingDesc {
+            set: 0,
+            binding: 0,
+            kind: DescriptorKind::StorageBuffer,
+            stages: ShaderStages::COMPUTE,
+        };
+        let layout = PipelineLayout::new(device, &[binding], push_bytes).expect("layout");
+        let pipeline = Pipeline::compute(device, name, &spirv, &layout, None).expect("pipeline");
+        let values = Buffer::new(device, name, BufferDesc::readback(bytes)).expect("buffer");
+        let mut pool = DescriptorPool::new(device, 1, 1).expect("pool");
+        let set = pool.allocate(&layout, 0).expect("set");
+        write_descriptor_set(device, set, &[DescriptorWrite::StorageBuffer { binding: 0, buffer: &values }]);
+        Self { layout, pipeline, values, pool, set }
+    }
+
+    /// Bind the pipeline and its set on `rec`.
+    pub fn bind(&self, rec: &mut downpour_runtime::vulkan::CommandRecorder) {
+        rec.bind_pipeline(&self.pipeline);
+        rec.bind_descriptor_set(&self.pipeline, &self.layout, 0, self.set);
+    }
+}
