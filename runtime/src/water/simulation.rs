@@ -443,24 +443,7 @@ impl RippleSimulation {
     }
 
     fn submit_steps(&mut self, device: &Device, args: &StepArgs, substeps: u32, timed: bool) -> Result<f64> {
-        let mut timer = self.timer.take();
-        let this = &*self;
-        let mut current = self.current;
-        let submitted = device.submit_and_wait("ripple substeps", |rec| {
-            if let Some(timer) = timer.as_mut().filter(|_| timed) {
-                timer.reset(rec);
-                timer.begin(rec, "ripples")?;
-            }
-            current = this.record_substeps(rec, args, substeps);
-            if let Some(timer) = timer.as_mut().filter(|_| timed) {
-                timer.end(rec, "ripples")?;
-            }
-            Ok(())
-        });
-        self.timer = timer;
-        submitted?;
-        self.current = current;
-        self.read_timer(timed)
+        self.submit_timed(device, "ripple substeps", timed, |this, rec| this.record_substeps(rec, args, substeps))
     }
 
     /// One frame of the puddles in one submission, timed as a whole: the drops' splats, the
@@ -476,20 +459,35 @@ impl RippleSimulation {
     ) -> Result<f64> {
         let seeding = self.upload_drops(drops)?;
         let count = drops.len() as u32;
-        let mut timer = self.timer.take();
-        let this = &*self;
-        let mut current = self.current;
-        let submitted = device.submit_and_wait("ripple frame", |rec| {
-            if let Some(timer) = timer.as_mut() {
-                timer.reset(rec);
-                timer.begin(rec, "ripples")?;
-            }
+        self.submit_timed(device, "ripple frame", true, |this, rec| {
             if seeding {
                 this.record_seed(rec, count, shape);
             }
-            current = this.record_substeps(rec, args, substeps);
+            let current = this.record_substeps(rec, args, substeps);
             this.record_normals(rec, normal_strength, current);
-            if let Some(timer) = timer.as_mut() {
+            current
+        })
+    }
+
+    /// Submit `record` (which returns the lattice state it leaves current) and wait, wrapped in
+    /// the `ripples` timestamps when `timed`; returns the GPU milliseconds (0 untimed).
+    fn submit_timed(
+        &mut self,
+        device: &Device,
+        what: &'static str,
+        timed: bool,
+        record: impl FnOnce(&Self, &mut CommandRecorder) -> usize,
+    ) -> Result<f64> {
+        let mut timer = self.timer.take();
+        let this = &*self;
+        let mut current = self.current;
+        let submitted = device.submit_and_wait(what, |rec| {
+            if let Some(timer) = timer.as_mut().filter(|_| timed) {
+                timer.reset(rec);
+                timer.begin(rec, "ripples")?;
+            }
+            current = record(this, rec);
+            if let Some(timer) = timer.as_mut().filter(|_| timed) {
                 timer.end(rec, "ripples")?;
             }
             Ok(())
@@ -497,7 +495,7 @@ impl RippleSimulation {
         self.timer = timer;
         submitted?;
         self.current = current;
-        self.read_timer(true)
+        self.read_timer(timed)
     }
 
     fn read_timer(&self, timed: bool) -> Result<f64> {
