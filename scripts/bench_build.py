@@ -87,7 +87,7 @@ def main():
         noop_compiled.append(r["compile"]["compiled"])
 
     edits, edit_compiled = [], []
-    material = lib / "materials" / "wet_pavement.toml"
+    material = lib / "materials" / "street" / "wet_pavement.toml"
     original = material.read_text()
     for i in range(args.runs):
         material.write_text(original.replace("SurfaceOut surface(SurfaceIn s) {",

@@ -85,6 +85,13 @@ enum Command {
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
+        /// Print the frame graph this scene (file or folder) resolves to with the pack's
+        /// effects: passes in order, resources with format, size and memory, what was culled.
+        #[arg(long, value_name = "SCENE")]
+        graph: Option<PathBuf>,
+        /// With --graph: the graph in Graphviz's dot language.
+        #[arg(long, requires = "graph")]
+        dot: bool,
     },
     /// Bake a scene's lightmaps (RGBS HDR and two-channel lightning) on the CPU.
     Bake {
@@ -228,7 +235,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 progress: &progress,
             };
             let report = match &scene {
-                Some(scene) => build::build_scene_pack(&library.paths(), scene, &options),
+                Some(scene) => build::build_scene_pack(&library.paths().with_scene(scene), scene, &options),
                 None => build::build_pack(&library.paths(), &options),
             };
             if let Some(b) = &bar {
@@ -277,9 +284,18 @@ fn run(cli: Cli) -> Result<(), Failure> {
             println!("ok: {} files, {} permutations", files.len(), counts.total);
             Ok(())
         }
-        Command::Inspect { pack, json } => {
+        Command::Inspect { pack, json, graph, dot } => {
             let pack =
                 Pack::read(&pack).map_err(|e| Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))?;
+            if let Some(scene) = graph {
+                let path = if scene.is_dir() { scene.join("scene.toml") } else { scene };
+                let scene = downpour_dsl::scene_parse::load_scene(&path)?;
+                let library = downpour_runtime::shaders::PipelineLibrary::new(std::sync::Arc::new(pack), None);
+                let frame = downpour_runtime::render::resolve_frame(&scene, &library, scene.resolution)
+                    .map_err(|e| render_cmd::render_failure(e, &scene))?;
+                print!("{}", if dot { frame.to_dot() } else { frame.describe() });
+                return Ok(());
+            }
             let bytes = pack.to_bytes().len();
             let m = &pack.manifest;
             if json {

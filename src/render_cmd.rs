@@ -1,11 +1,25 @@
-//! `downpour render` and `downpour devices`: argument handling only; the work is in
-//! `downpour_runtime::render`.
+//! `downpour render` and `downpour devices`: argument handling and the scene's checks; the
+//! drawing is in `downpour_runtime::render`.
+//!
+//! A render validates its scene exactly as `downpour build --scene` does, before it reads or
+//! builds a pack, opens a device or creates the output folder: the scene is checked against
+//! the material library with [`check_against_library`] (materials, axes, parameter types and
+//! ranges, the meshes, lightmaps and textures it names), then [`reach::check_pack`] checks that
+//! the pack holds every permutation the scene can bind (and reports the reachability errors
+//! `build --scene` reports). The library is the one `build --scene` reads: `--materials` and
+//! `--includes` (`materials/` and `includes/` by default) and the scene's own `library`
+//! folders. When a pack is given and there is no `--materials` folder (a pack rendered outside
+//! the repository), the scene is checked against the pack alone, by the runtime, and a note
+//! says what that leaves unchecked.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use downpour_dsl::build::{self, BuildOptions, LibraryPaths, DEFAULT_PACK_BUDGET};
+use downpour_dsl::build::{self, BuildOptions, Library, LibraryPaths, DEFAULT_PACK_BUDGET};
 use downpour_dsl::pack::Pack;
+use downpour_dsl::reach;
+use downpour_dsl::scene::Scene;
+use downpour_dsl::scene_parse::check_against_library;
 use downpour_dsl::{Diagnostic, Diagnostics};
 use downpour_runtime::render::{RenderError, RenderOptions};
 use downpour_runtime::vulkan::RuntimeError;
@@ -59,9 +73,12 @@ fn device_failure(e: RuntimeError) -> Failure {
     }
 }
 
-fn render_failure(e: RenderError, scene: &downpour_dsl::scene::Scene) -> Failure {
+pub fn render_failure(e: RenderError, scene: &downpour_dsl::scene::Scene) -> Failure {
     if let RenderError::Device(e) = e {
         return device_failure(e);
+    }
+    if let RenderError::Diagnostics(d) = e {
+        return Failure::User(d);
     }
     if !e.is_user_error() {
         return Failure::Internal(e.into());
@@ -76,17 +93,44 @@ fn render_failure(e: RenderError, scene: &downpour_dsl::scene::Scene) -> Failure
     Failure::User(Diagnostics::from(d))
 }
 
-fn load_or_build_pack(args: &RenderArgs) -> Result<Pack, Failure> {
+/// The library `build --scene` reads for this scene (`--materials`, `--includes` and the
+/// scene's own `library` folders), named in messages as given.
+fn library_paths(args: &RenderArgs, scene: &Scene) -> LibraryPaths {
+    LibraryPaths::new(
+        args.materials.clone(),
+        &crate::display(&args.materials),
+        args.includes.clone(),
+        &crate::display(&args.includes),
+    )
+    .with_scene(scene)
+}
+
+/// The library the scene is checked against: none only when a pack is given and there is no
+/// library folder, since then the pack is all there is.
+fn scene_library(args: &RenderArgs, paths: &LibraryPaths) -> Result<Option<Library>, Failure> {
+    if args.pack.is_some() && !args.materials.is_dir() {
+        eprintln!(
+            "note: no material library at `{}` (--materials): the scene is checked against the pack \
+             alone, which leaves parameter overrides unchecked (their types and ranges are not in \
+             the pack)",
+            paths.materials_prefix
+        );
+        return Ok(None);
+    }
+    Ok(Some(build::load_library(paths)?))
+}
+
+/// The pack given, or the whole library built into `target/downpour/library.pack`; with the
+/// name messages show it under.
+fn load_or_build_pack(
+    args: &RenderArgs,
+    paths: &LibraryPaths,
+    library: Option<&Library>,
+) -> Result<(Pack, String), Failure> {
     let path = match &args.pack {
         Some(path) => path.clone(),
         None => {
             let out = PathBuf::from("target/downpour/library.pack");
-            let paths = LibraryPaths::new(
-                args.materials.clone(),
-                &args.materials.to_string_lossy(),
-                args.includes.clone(),
-                &args.includes.to_string_lossy(),
-            );
             let options = BuildOptions {
                 out: out.clone(),
                 cache: Some(PathBuf::from("target/downpour/cache")),
@@ -94,18 +138,31 @@ fn load_or_build_pack(args: &RenderArgs) -> Result<Pack, Failure> {
                 pack_budget: DEFAULT_PACK_BUDGET,
                 progress: &|_, _| {},
             };
-            build::build_pack(&paths, &options)?;
+            let library = library.cloned().map_or_else(|| build::load_library(paths), Ok)?;
+            build::build_library(library, &options)?;
             out
         }
     };
-    Pack::read(&path).map_err(|e| user(e.to_string()))
+    let pack = Pack::read(&path).map_err(|e| user(e.to_string()))?;
+    Ok((pack, crate::display(&path)))
 }
 
 pub fn render(args: RenderArgs) -> Result<(), Failure> {
     let scene_path = if args.scene.is_dir() { args.scene.join("scene.toml") } else { args.scene.clone() };
     let scene = downpour_dsl::scene_parse::load_scene(&scene_path)?;
     let size = args.size.as_deref().map(parse_size).transpose()?;
-    let pack = Arc::new(load_or_build_pack(&args)?);
+    let paths = library_paths(&args, &scene);
+    let library = scene_library(&args, &paths)?;
+    // `build --scene`'s checks, in its order: the scene against the library before any pack is
+    // read or built, then the permutations the scene reaches against the pack.
+    if let Some(library) = &library {
+        check_against_library(&scene, library)?;
+    }
+    let (pack, pack_name) = load_or_build_pack(&args, &paths, library.as_ref())?;
+    if let Some(library) = &library {
+        reach::check_pack(&scene, library, &pack, &pack_name)?;
+    }
+    let pack = Arc::new(pack);
     let options = RenderOptions {
         frames: args.frames,
         size,

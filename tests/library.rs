@@ -119,7 +119,7 @@ fn rebuilds_compile_only_what_changed() {
 
     // Edit one material's fragment code: only its fragment sources change.
     let before = build::plan(build::load_library(&paths).unwrap(), DEFAULT_PACK_BUDGET).unwrap();
-    let file = dir.path().join("materials/wet_pavement.toml");
+    let file = dir.path().join("materials/street/wet_pavement.toml");
     let text = fs::read_to_string(&file).unwrap();
     let edited =
         text.replacen("SurfaceOut surface(SurfaceIn s) {", "SurfaceOut surface(SurfaceIn s) {\n    // edited\n", 1);

@@ -3,6 +3,13 @@
 //! category, on the validating device), and the bad inputs a user can give it, each of which
 //! exits 1 with a message that says what is wrong (and where, when it is in a file) and
 //! writes nothing.
+//!
+//! The scene corpus `tests/render_bad_input/` holds scenes with one mistake each (a parameter
+//! out of its range, a missing mesh, an unknown material). Render validates a scene the way
+//! `build --scene` does, so for each one `render` (with a pack, and building one) and `build
+//! --scene` print the same diagnostic, byte for byte, and that text is the case's
+//! `expected.txt`. `DOWNPOUR_BLESS=1 cargo test --test render_cli` rewrites them; review the
+//! diff before committing it.
 
 mod common;
 
@@ -10,7 +17,7 @@ use std::fs;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use common::bin;
+use common::{bin, blessing, corpus_dir};
 
 fn render(args: &[&str], envs: &[(&str, &str)]) -> Output {
     let mut command = Command::new(bin());
@@ -76,7 +83,7 @@ fn the_toyshop_renders_three_frames_and_a_report() {
     assert_eq!(report["validation_messages"].as_u64(), Some(0));
     let passes = report["passes"].as_array().expect("passes is a list");
     let names: Vec<&str> = passes.iter().filter_map(|p| p["name"].as_str()).collect();
-    for pass in ["shadow", "main"] {
+    for pass in ["street.shadow", "street.main"] {
         assert!(names.contains(&pass), "no `{pass}` pass timing in {names:?}");
     }
     for p in passes {
@@ -125,11 +132,10 @@ fn bad_inputs_exit_1_with_a_clear_message() {
         &output,
         &out,
         &[
-            "test_shadow/scene.toml:",
-            "material `wet_pavement`",
-            "shadows = pcf_rotated",
-            "object `plane`",
-            "pass `main`",
+            "test_shadow/scene.toml:18:1: error: pack",
+            "has no permutation wet_pavement pass main with shadows=pcf_rotated",
+            "needed by object `plane` in pass",
+            "downpour build --scene scenes/test_shadow/scene.toml",
         ],
     );
 
@@ -142,4 +148,123 @@ fn bad_inputs_exit_1_with_a_clear_message() {
     let args = ["scenes/test_plane", "--pack", &plane_pack, "--size", "64x36", "--out", &out_arg];
     let output = render(&args, &[("VK_DRIVER_FILES", "/nonexistent.json")]);
     assert_user_error(&output, &out, &["no Vulkan device", "apt-get install", "mesa-vulkan-drivers"]);
+}
+
+fn stderr_of(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// A pack built for `scenes/test_plane` in `dir`: enough for every corpus scene once its
+/// mistake is fixed.
+fn plane_pack(dir: &Path) -> String {
+    let pack = dir.join("test_plane.pack").to_string_lossy().into_owned();
+    let built = Command::new(bin())
+        .args(["build", "--scene", "scenes/test_plane/scene.toml", "--out", &pack])
+        .output()
+        .expect("run downpour build");
+    assert!(built.status.success(), "build --scene: {}", stderr_of(&built));
+    pack
+}
+
+/// The corpus scenes, by case name, as paths from the repository root (the tests' working
+/// directory), so the diagnostics name them the same on every machine.
+fn corpus_cases() -> Vec<(String, String)> {
+    let mut cases: Vec<(String, String)> = fs::read_dir(corpus_dir("render_bad_input"))
+        .expect("tests/render_bad_input exists")
+        .filter_map(Result::ok)
+        .filter(|e| e.path().join("scene.toml").is_file())
+        .map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let scene = format!("tests/render_bad_input/{name}/scene.toml");
+            (name, scene)
+        })
+        .collect();
+    cases.sort();
+    cases
+}
+
+/// Checks one corpus case; the error says what differs.
+fn check_case(name: &str, scene: &str, pack: &str, dir: &Path) -> Result<(), String> {
+    let out = dir.join(format!("{name}.out"));
+    let out_arg = out.to_string_lossy().into_owned();
+    let build_out = dir.join(format!("{name}.pack"));
+    let build = Command::new(bin())
+        .args(["build", "--scene", scene, "--no-cache", "--out"])
+        .arg(&build_out)
+        .output()
+        .map_err(|e| e.to_string())?;
+    let runs = [
+        ("build --scene", build),
+        ("render --pack", render(&[scene, "--pack", pack, "--out", &out_arg], &[])),
+        ("render", render(&[scene, "--out", &out_arg], &[])),
+    ];
+    let expected_text = stderr_of(&runs[0].1);
+    for (what, output) in &runs {
+        let text = stderr_of(output);
+        if output.status.code() != Some(1) {
+            return Err(format!("{name}: {what} exited {:?}, not 1:\n{text}", output.status.code()));
+        }
+        if text != expected_text {
+            return Err(format!(
+                "{name}: {what} differs from build --scene\n--- build\n{expected_text}\n--- {what}\n{text}"
+            ));
+        }
+    }
+    if build_out.exists() || out.exists() {
+        return Err(format!("{name}: a failed build or render wrote its output"));
+    }
+    // Positioned like a compiler diagnostic: `scene:line:col: error:` with the line and a caret.
+    let first = expected_text.lines().next().unwrap_or_default();
+    let position = first.strip_prefix(scene).and_then(|rest| rest.split(": error: ").next()).unwrap_or_default();
+    let numbers: Vec<&str> = position.trim_start_matches(':').split(':').collect();
+    if numbers.len() != 2 || numbers.iter().any(|n| n.parse::<u32>().is_err()) || !expected_text.contains('^') {
+        return Err(format!("{name}: the diagnostic is not at {scene}:line:col with a caret:\n{expected_text}"));
+    }
+    let expected_path = corpus_dir("render_bad_input").join(name).join("expected.txt");
+    if blessing() {
+        return fs::write(&expected_path, &expected_text).map_err(|e| e.to_string());
+    }
+    let expected = fs::read_to_string(&expected_path)
+        .map_err(|_| format!("{name}: no expected.txt; run with DOWNPOUR_BLESS=1 and review it"))?;
+    if expected != expected_text {
+        return Err(format!("{name}: diagnostic differs\n--- expected\n{expected}\n--- actual\n{expected_text}"));
+    }
+    Ok(())
+}
+
+#[test]
+fn render_and_build_scene_give_the_same_diagnostic_for_each_bad_scene() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = plane_pack(dir.path());
+    let cases = corpus_cases();
+    let names: Vec<&str> = cases.iter().map(|(name, _)| name.as_str()).collect();
+    for case in ["missing_mesh", "unknown_material", "wetness_out_of_range"] {
+        assert!(names.contains(&case), "the corpus lacks `{case}`: {names:?}");
+    }
+    let failures: Vec<String> =
+        cases.iter().filter_map(|(name, scene)| check_case(name, scene, &pack, dir.path()).err()).collect();
+    assert!(failures.is_empty(), "{} of {} cases failed:\n\n{}", failures.len(), cases.len(), failures.join("\n\n"));
+}
+
+/// Without a material library (a pack rendered outside the repository) the scene is checked
+/// against the pack alone; render says so, and still stops at what the pack can tell.
+#[test]
+fn without_a_library_render_checks_against_the_pack_and_says_so() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = plane_pack(dir.path());
+    let out = dir.path().join("out");
+    let out_arg = out.to_string_lossy().into_owned();
+    let no_library = dir.path().join("no_materials").to_string_lossy().into_owned();
+    let scene = "tests/render_bad_input/unknown_material/scene.toml";
+    let output = render(&[scene, "--pack", &pack, "--materials", &no_library, "--out", &out_arg], &[]);
+    assert_user_error(
+        &output,
+        &out,
+        &[
+            "note: no material library at",
+            "parameter overrides unchecked",
+            "unknown_material/scene.toml:17:1",
+            "uses material `wet_pavment`, which the shader pack does not contain",
+        ],
+    );
 }

@@ -1,7 +1,8 @@
 //! Leaving out what a scene does not need: `build --scene` compiles exactly the permutations
 //! the scene can reach, each with its reasons; a pack built for one scene is refused, with
 //! what is missing and who needs it, by a scene that needs more. The permutation list of every
-//! committed scene is snapshot-tested under `tests/snapshots/scenes/`.
+//! committed scene is snapshot-tested under `tests/snapshots/scenes/`, and its resolved frame
+//! graph under `tests/snapshots/graphs/`.
 
 mod common;
 
@@ -44,7 +45,7 @@ fn materials_of(plan: &Plan) -> BTreeSet<String> {
 fn a_scene_without_puddles_builds_no_water_permutation() {
     for name in ["test_plane", "test_shadow", "test_lightning"] {
         let s = scene(name);
-        assert!(!s.effects.ripples, "{name} has no ripples");
+        assert!(!s.enables("water"), "{name} has no ripples");
         let plan = build::plan_for_scene(library(), &s, 1000).unwrap();
         let water: Vec<String> = materials_of(&plan).into_iter().filter(|m| m.starts_with("water")).collect();
         assert!(water.is_empty(), "{name} builds water permutations: {water:?}");
@@ -78,9 +79,10 @@ kind = "directional"
 shadow = true
 direction = [0.3, -1.0, 0.2]
 
-[effects]
+[effects.street]
 shadows = true
-reflections = true
+
+[effects.tonemap]
 "#;
 
 #[test]
@@ -88,9 +90,10 @@ fn one_material_builds_exactly_what_its_axis_arithmetic_predicts() {
     let lib = library();
     let s = scene_from(ONE_OBJECT);
     let m = lib.materials.iter().find(|m| m.name == "wet_pavement").unwrap().clone();
-    // Per pass: the product of the sizes of the switchable axes that apply to it.
+    // Per pass the scene's effects draw (the street's main and shadow passes; no effect draws
+    // the reflection pass yet): the product of the sizes of the switchable axes that apply.
     let mut predicted = 0;
-    for pass in &m.passes {
+    for pass in m.passes.iter().filter(|p| p.name() != "reflection") {
         let mut n = 1;
         for axis in m.axes.iter().filter(|a| a.applies_to(*pass)) {
             if s.objects[0].switchable.contains(&axis.name) {
@@ -102,9 +105,9 @@ fn one_material_builds_exactly_what_its_axis_arithmetic_predicts() {
     let plan = build::plan_for_scene(lib, &s, 1000).unwrap();
     let ours = plan.permutations.iter().filter(|p| plan.library.materials[p.material].name == "wet_pavement").count();
     assert_eq!(ours, predicted, "wet_pavement permutations");
-    // lightning ×3 · puddles ×2 in main and reflection, one depth permutation.
-    assert_eq!(predicted, 3 * 2 + 1 + 3 * 2);
-    // The rest is the engine's tone map, nothing else.
+    // lightning ×3 · puddles ×2 in main, one depth permutation.
+    assert_eq!(predicted, 3 * 2 + 1);
+    // The rest is the tone-map effect's material, nothing else.
     assert_eq!(materials_of(&plan), ["tonemap".to_string(), "wet_pavement".to_string()].into_iter().collect());
 }
 
@@ -186,12 +189,24 @@ fn scene_permutation_lists_match_snapshots() {
                 p.reasons.join("; ")
             ));
         }
+        // The resolved frame graph beside it: passes in order, resources, what was culled.
+        let frame = downpour_dsl::reach::resolve_frame(&scene(&name), &library()).unwrap();
+        let graph = format!("# scene {name}: the frame graph its effects resolve to\n{}", frame.describe());
+        let graph_path = repo().join("tests/snapshots/graphs").join(format!("{name}.txt"));
         let path = dir.join(format!("{name}.txt"));
         if blessing() {
             fs::create_dir_all(&dir).unwrap();
             fs::write(&path, &text).unwrap();
+            fs::create_dir_all(graph_path.parent().unwrap()).unwrap();
+            fs::write(&graph_path, &graph).unwrap();
             continue;
         }
+        let expected_graph = fs::read_to_string(&graph_path).unwrap_or_default();
+        assert!(
+            expected_graph == graph,
+            "the frame graph of scene {name} changed; accept with DOWNPOUR_BLESS=1 cargo test --test scene_pruning\n\
+             --- expected\n{expected_graph}\n--- actual\n{graph}"
+        );
         let expected = fs::read_to_string(&path).unwrap_or_default();
         assert!(
             expected == text,
@@ -207,7 +222,7 @@ fn scene_permutation_lists_match_snapshots() {
 fn the_water_integrator_selects_the_ripple_permutations() {
     let text = |integrator: &str| {
         format!(
-            "{ONE_OBJECT}ripples = true\n\n[water]\nintegrator = \"{integrator}\"\nsize = 64\nspacing = 0.05\n\
+            "{ONE_OBJECT}\n[effects.water]\n\n[water]\nintegrator = \"{integrator}\"\nsize = 64\nspacing = 0.05\n\
              wave_speed = 0.5\ndamping = 0.5\njacobi_sweeps = 8\n"
         )
     };

@@ -17,11 +17,16 @@ use crate::cache::{cache_key, Cache};
 use crate::codegen::{generate, GeneratedStage};
 use crate::compile::{compile_glsl, COMPILER_ID};
 use crate::diagnostic::{Diagnostic, Diagnostics, SourceFile};
+use crate::effect::Effect;
+use crate::effect_parse::{parse_effect, EFFECT_SUFFIX};
+use crate::frame::MaterialInfo;
 use crate::includes::IncludeLibrary;
 use crate::key::PermutationKey;
 use crate::layout::{reflect, Reflection};
 use crate::material::Material;
-use crate::pack::{AxisEntry, Manifest, MaterialEntry, Pack, PackStats, PermutationEntry, StageEntry, FORMAT_VERSION};
+use crate::pack::{
+    AxisEntry, EffectSource, Manifest, MaterialEntry, Pack, PackStats, PermutationEntry, StageEntry, FORMAT_VERSION,
+};
 use crate::parse::parse_material;
 use crate::permutation::{check_budget, count, enumerate, Permutation, PermutationCount};
 use crate::scene::Scene;
@@ -35,6 +40,8 @@ pub const DEFAULT_PACK_BUDGET: u64 = 1000;
 pub struct LibraryPaths {
     pub materials: PathBuf,
     pub materials_prefix: String,
+    /// More folders of materials and effects (a scene's own), each with its display prefix.
+    pub extra: Vec<(PathBuf, String)>,
     pub includes: PathBuf,
     pub includes_prefix: String,
 }
@@ -45,10 +52,21 @@ impl LibraryPaths {
         Self::new(root.join("materials"), "materials", root.join("includes"), "includes")
     }
 
+    /// These paths with a scene's own library folders added.
+    pub fn with_scene(mut self, scene: &Scene) -> Self {
+        for dir in &scene.library {
+            if !self.extra.iter().any(|(d, _)| d == dir) {
+                self.extra.push((dir.clone(), dir.to_string_lossy().into_owned()));
+            }
+        }
+        self
+    }
+
     pub fn new(materials: PathBuf, materials_prefix: &str, includes: PathBuf, includes_prefix: &str) -> Self {
         Self {
             materials,
             materials_prefix: materials_prefix.trim_end_matches('/').to_string(),
+            extra: Vec::new(),
             includes,
             includes_prefix: includes_prefix.trim_end_matches('/').to_string(),
         }
@@ -60,6 +78,19 @@ impl LibraryPaths {
 pub struct Library {
     pub includes: IncludeLibrary,
     pub materials: Vec<Material>,
+    /// The effect files (`*.effect.toml`) beside the materials.
+    pub effects: Vec<Effect>,
+}
+
+impl Library {
+    /// What the frame resolution needs of a material.
+    pub fn material_info(&self, name: &str) -> Option<MaterialInfo> {
+        self.materials.iter().find(|m| m.name == name).map(|m| MaterialInfo {
+            domain: m.domain.name().to_owned(),
+            passes: m.passes.iter().map(|p| p.name().to_owned()).collect(),
+            blended: m.blend != crate::material::Blend::Opaque,
+        })
+    }
 }
 
 /// Read one source file, or a diagnostic naming it.
@@ -81,27 +112,67 @@ pub fn read_source(path: &Path, name: &str) -> Result<Arc<SourceFile>, Diagnosti
     Ok(Arc::new(SourceFile::new(name, path, text)))
 }
 
-/// The material files of a folder, sorted, with their display names.
-pub fn material_files(paths: &LibraryPaths) -> Result<Vec<(PathBuf, String)>, Diagnostic> {
-    let mut out = Vec::new();
-    fn walk(dir: &Path, rel: &str, out: &mut Vec<(PathBuf, String)>) -> std::io::Result<()> {
+/// The files of the library's folders whose names `keep` accepts, sorted within each folder,
+/// with their display names.
+fn library_files(paths: &LibraryPaths, keep: fn(&str) -> bool) -> Result<Vec<(PathBuf, String)>, Diagnostic> {
+    fn walk(dir: &Path, rel: &str, keep: fn(&str) -> bool, out: &mut Vec<(PathBuf, String)>) -> std::io::Result<()> {
         for entry in fs::read_dir(dir)? {
             let entry = entry?;
             let name = entry.file_name().to_string_lossy().into_owned();
             let rel_name = if rel.is_empty() { name.clone() } else { format!("{rel}/{name}") };
             if entry.file_type()?.is_dir() {
-                walk(&entry.path(), &rel_name, out)?;
-            } else if name.ends_with(".toml") {
+                walk(&entry.path(), &rel_name, keep, out)?;
+            } else if keep(&name) {
                 out.push((entry.path(), rel_name));
             }
         }
         Ok(())
     }
-    walk(&paths.materials, "", &mut out).map_err(|e| {
-        Diagnostic::in_file(&paths.materials_prefix, &paths.materials, format!("cannot read the materials folder: {e}"))
-    })?;
-    out.sort_by(|a, b| a.1.cmp(&b.1));
-    Ok(out.into_iter().map(|(p, rel)| (p, format!("{}/{rel}", paths.materials_prefix))).collect())
+    let mut all = Vec::new();
+    let roots =
+        std::iter::once((&paths.materials, &paths.materials_prefix)).chain(paths.extra.iter().map(|(d, p)| (d, p)));
+    for (dir, prefix) in roots {
+        let mut out = Vec::new();
+        walk(dir, "", keep, &mut out)
+            .map_err(|e| Diagnostic::in_file(prefix, dir, format!("cannot read the materials folder: {e}")))?;
+        out.sort_by(|a, b| a.1.cmp(&b.1));
+        all.extend(out.into_iter().map(|(p, rel)| (p, format!("{}/{rel}", prefix.trim_end_matches('/')))));
+    }
+    Ok(all)
+}
+
+/// The material files of the library's folders, sorted, with their display names.
+pub fn material_files(paths: &LibraryPaths) -> Result<Vec<(PathBuf, String)>, Diagnostic> {
+    library_files(paths, |name| name.ends_with(".toml") && !name.ends_with(EFFECT_SUFFIX))
+}
+
+/// The effect files (`*.effect.toml`) of the library's folders, sorted, with display names.
+pub fn effect_files(paths: &LibraryPaths) -> Result<Vec<(PathBuf, String)>, Diagnostic> {
+    library_files(paths, |name| name.ends_with(EFFECT_SUFFIX))
+}
+
+/// Parse effect files; two effects of one name are an error.
+pub fn load_effects(files: &[(PathBuf, String)]) -> Result<Vec<Effect>, Diagnostics> {
+    let mut diags = Diagnostics::default();
+    let mut effects: Vec<Effect> = Vec::new();
+    for (path, name) in files {
+        let parsed = read_source(path, name).map_err(Diagnostics::from).and_then(parse_effect);
+        match parsed {
+            Ok(e) => match effects.iter().find(|p| p.name == e.name) {
+                Some(prev) => diags.push(
+                    Diagnostic::at(&e.file, 0..0, format!("effect `{}` is also defined in {}", e.name, prev.file.name))
+                        .with_hint("effect names are unique in a library; rename one of the files"),
+                ),
+                None => effects.push(e),
+            },
+            Err(d) => diags.extend(d),
+        }
+    }
+    if diags.is_empty() {
+        Ok(effects)
+    } else {
+        Err(diags)
+    }
 }
 
 /// Load the include library and parse the given material files against it.
@@ -138,7 +209,7 @@ pub fn load_files(includes: IncludeLibrary, files: &[(PathBuf, String)]) -> Resu
         }
     }
     if diags.is_empty() {
-        Ok(Library { includes, materials })
+        Ok(Library { includes, materials, effects: Vec::new() })
     } else {
         Err(diags)
     }
@@ -153,7 +224,19 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
             Diagnostic::in_file(&paths.materials_prefix, &paths.materials, "no material files (*.toml) found").into()
         );
     }
-    load_files(includes, &files)
+    let effects = load_effects(&effect_files(paths)?);
+    let library = load_files(includes, &files);
+    match (library, effects) {
+        (Ok(mut library), Ok(effects)) => {
+            library.effects = effects;
+            Ok(library)
+        }
+        (Err(mut a), Err(b)) => {
+            a.extend(b);
+            Err(a)
+        }
+        (Err(d), _) | (_, Err(d)) => Err(d),
+    }
 }
 
 /// The arithmetic of a library, before enumeration.
@@ -483,6 +566,11 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             materials,
             permutations: entries,
             layouts,
+            effects: lib
+                .effects
+                .iter()
+                .map(|e| EffectSource { name: e.name.clone(), file: e.file.name.clone(), text: e.file.text.clone() })
+                .collect(),
             stats,
         },
         modules,

@@ -3,7 +3,7 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "DPOURPAK"
-//! 8       4     format version (u32 LE), currently 1
+//! 8       4     format version (u32 LE), currently 2 (2 added the effect files)
 //! 12      4     blob count (u32 LE)
 //! 16      8     manifest length in bytes (u64 LE)
 //! 24      8     blob area length in bytes (u64 LE)
@@ -29,7 +29,7 @@ use crate::layout::Reflection;
 use crate::material::Stage;
 
 pub const MAGIC: &[u8; 8] = b"DPOURPAK";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER_LEN: usize = 32;
 const BLOB_ENTRY_LEN: usize = 48;
 const CHECKSUM_LEN: usize = 32;
@@ -82,6 +82,15 @@ pub struct PermutationEntry {
     pub reasons: Vec<String>,
 }
 
+/// One effect file in a pack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EffectSource {
+    pub name: String,
+    /// The file's display name (`materials/post/glow.effect.toml`).
+    pub file: String,
+    pub text: String,
+}
+
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PackStats {
     pub stage_sources: u64,
@@ -113,6 +122,9 @@ pub struct Manifest {
     pub permutations: Vec<PermutationEntry>,
     /// Distinct reflections; permutations refer to them by index.
     pub layouts: Vec<Reflection>,
+    /// The library's effect files, as written: the runtime parses them again, so a problem
+    /// is still reported at the effect file's line.
+    pub effects: Vec<EffectSource>,
     pub stats: PackStats,
 }
 

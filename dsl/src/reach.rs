@@ -2,23 +2,23 @@
 //! checked input, not a promise: the compiler builds exactly this set for `build --scene`, and
 //! the runtime checks the same set against the pack before its first frame.
 //!
-//! * Each object binds its material in every pass the scene runs that the material takes
-//!   part in: one colour pass (`main`, or `transparent` for a blended material), `depth` when
-//!   the scene has shadows and the object casts one, `reflection` when the scene has
-//!   reflections. The runtime picks the colour pass by the same rule
-//!   (`runtime/src/passes/lighting.rs`).
-//! * In each of those passes, an axis the object fixes under `features` takes that value, an
-//!   axis listed under `switchable` takes every value (the runtime may switch it), and any other
-//!   axis takes its first value. Axes that do not apply to the pass are not part of it.
-//! * The engine's own passes bind the full-screen and compute materials of [`ENGINE_PASSES`]
-//!   for the effects the scene enables. Each axis takes the values the pass picks from the
-//!   scene (the water passes follow `[water]`: its integrator, the phases that integrator
-//!   dispatches, the state it keeps), and its first value where the pass picks none.
+//! It follows the data: the scene's effects are resolved into a frame ([`crate::frame`]), and
+//! * each running `scene` pass binds, for every object that draws in it
+//!   ([`frame::object_draws_in`]), the object's material in the pass's material pass, with the
+//!   axis values [`frame::object_axis_choices`] gives (the runtime binds by the same two rules);
+//! * each running `fullscreen` or `compute` pass binds its material with each axis at its first
+//!   value;
+//! * the ripple simulation, which the runtime still drives itself, binds the compute materials
+//!   of [`ENGINE_PASSES`] when the scene enables the water effect. Each axis takes the values
+//!   the simulation picks from `[water]` (its integrator, the phases that integrator
+//!   dispatches, the state it keeps).
 
 use std::collections::BTreeMap;
 
 use crate::build::Library;
 use crate::diagnostic::{Diagnostic, Diagnostics};
+use crate::effect::{PassKind, View};
+use crate::frame::{self, object_axis_choices, object_draws_in, AxisInfo, Frame};
 use crate::key::PermutationKey;
 use crate::material::{Material, Pass};
 use crate::pack::Pack;
@@ -39,10 +39,6 @@ pub struct EnginePass {
 
 /// The ripple lattice's edge: the runtime's simulation mirrors it (`RippleDesc::toyshop`).
 pub const RIPPLE_BOUNDARY: &str = "reflective";
-
-fn first_values(_: &Scene, _: &str) -> Option<Vec<&'static str>> {
-    None
-}
 
 fn ripple_seed_values(scene: &Scene, axis: &str) -> Option<Vec<&'static str>> {
     let water = scene.ripple_water()?;
@@ -73,22 +69,22 @@ pub const ENGINE_PASSES: &[EnginePass] = &[
     EnginePass { name: "ripple seed", material: "water_seed", enabled: ripples, values: ripple_seed_values },
     EnginePass { name: "ripple step", material: "water_ripples", enabled: ripples, values: ripple_step_values },
     EnginePass { name: "ripple normals", material: "water_normals", enabled: ripples, values: ripple_normal_values },
-    EnginePass {
-        name: "glow downsample",
-        material: "glow_downsample",
-        enabled: |s| s.effects.glow,
-        values: first_values,
-    },
-    EnginePass { name: "kawase blur", material: "kawase_blur", enabled: |s| s.effects.glow, values: first_values },
-    EnginePass { name: "glow combine", material: "glow_combine", enabled: |s| s.effects.glow, values: first_values },
-    EnginePass { name: "tone map", material: "tonemap", enabled: |_| true, values: first_values },
 ];
 
 /// Why a permutation is in the set: an object in a pass, or an engine pass.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Reason {
-    Object { object: String, pass: String },
-    Engine { pass: String },
+    Object {
+        object: String,
+        pass: String,
+    },
+    Engine {
+        pass: String,
+    },
+    /// A fullscreen or compute pass of an effect (`glow.kawase_0`).
+    Effect {
+        pass: String,
+    },
 }
 
 impl Reason {
@@ -96,6 +92,7 @@ impl Reason {
         match self {
             Reason::Object { object, pass } => format!("object `{object}` in pass {pass}"),
             Reason::Engine { pass } => format!("engine pass {pass}"),
+            Reason::Effect { pass } => format!("effect pass {pass}"),
         }
     }
 }
@@ -122,24 +119,18 @@ impl Needed {
     }
 }
 
-/// The passes a scene runs for an object's material: one colour pass (`transparent` for a
-/// blended material that has it, or when it has no `main`; `main` otherwise), `depth` when the
-/// scene has shadows and the object casts one, `reflection` when the scene has reflections.
-fn object_passes(scene: &Scene, material: &Material, casts_shadow: bool) -> Vec<Pass> {
-    let has = |p: Pass| material.passes.contains(&p);
-    let blended = material.blend != crate::material::Blend::Opaque;
-    let color = if has(Pass::Transparent) && (blended || !has(Pass::Main)) { Pass::Transparent } else { Pass::Main };
-    material
-        .passes
-        .iter()
-        .copied()
-        .filter(|&p| match p {
-            Pass::Main | Pass::Transparent => p == color,
-            Pass::Depth => scene.effects.shadows && casts_shadow,
-            Pass::Reflection => scene.effects.reflections,
-            Pass::Post | Pass::Simulate => false,
-        })
-        .collect()
+/// The frame a scene's effects make with this library, objects drawing by the one rule.
+pub fn resolve_frame(scene: &Scene, library: &Library) -> Result<Frame, Diagnostics> {
+    let info = |name: &str| library.material_info(name);
+    let has_shadow_light = scene.lights.iter().any(|l| l.casts_shadow);
+    let draws = |material_pass: &str, view: View| {
+        (view != View::ShadowLight || has_shadow_light)
+            && scene
+                .objects
+                .iter()
+                .any(|o| info(&o.material).is_some_and(|m| object_draws_in(&m, o.casts_shadow, material_pass, view)))
+    };
+    frame::resolve(scene, &library.effects, &info, &draws)
 }
 
 /// Every permutation the scene can bind, sorted by material, pass and key, each with its
@@ -161,7 +152,7 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
     };
     let find = |name: &str| library.materials.iter().position(|m| m.name == name);
     for object in &scene.objects {
-        let Some(mi) = find(&object.material) else {
+        if find(&object.material).is_none() {
             diags.push(Diagnostic::at(
                 &scene.file,
                 object.span.clone(),
@@ -170,54 +161,73 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
                     object.name, object.material
                 ),
             ));
-            continue;
-        };
-        let m = &library.materials[mi];
-        for pass in object_passes(scene, m, object.casts_shadow) {
-            // The values each axis takes for this object in this pass.
-            let mut choices: Vec<Vec<usize>> = Vec::with_capacity(m.axes.len());
-            for axis in &m.axes {
-                let values = if !axis.applies_to(pass) {
-                    vec![0]
-                } else if object.switchable.contains(&axis.name) {
-                    (0..axis.values.len()).collect()
-                } else if let Some((_, v)) = object.features.iter().find(|(a, _)| *a == axis.name) {
-                    match axis.values.iter().position(|x| x.as_text() == *v) {
-                        Some(i) => vec![i],
-                        None => {
+        }
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
+    let frame = resolve_frame(scene, library)?;
+    for &p in &frame.order {
+        let fp = &frame.passes[p];
+        match &fp.pass.kind {
+            PassKind::Scene { material_pass, view } => {
+                let Some(pass) = Pass::parse(material_pass) else { continue };
+                for object in &scene.objects {
+                    let Some(mi) = find(&object.material) else { continue };
+                    let m = &library.materials[mi];
+                    let Some(info) = library.material_info(&m.name) else { continue };
+                    if !object_draws_in(&info, object.casts_shadow, material_pass, *view) {
+                        continue;
+                    }
+                    let axes: Vec<AxisInfo> = m
+                        .axes
+                        .iter()
+                        .map(|a| AxisInfo {
+                            name: &a.name,
+                            values: a.values.iter().map(|v| v.as_text()).collect(),
+                            in_pass: a.applies_to(pass),
+                        })
+                        .collect();
+                    let choices = match object_axis_choices(&axes, object) {
+                        Ok(c) => c,
+                        Err(reason) => {
                             diags.push(Diagnostic::at(
                                 &scene.file,
                                 object.span.clone(),
-                                format!(
-                                    "object `{}` sets axis `{}` of `{}` to `{v}`, which it does not have",
-                                    object.name, axis.name, m.name
-                                ),
+                                format!("object `{}` {reason} in `{}`", object.name, m.name),
                             ));
-                            vec![0]
+                            continue;
                         }
+                    };
+                    for values in product(&choices) {
+                        let perm = Permutation { pass, values };
+                        if excluded(m, &perm) {
+                            let axes: Vec<String> = perm.live_axes(m).iter().map(|(a, v)| format!("{a}={v}")).collect();
+                            diags.push(
+                                Diagnostic::at(&scene.file, object.span.clone(), format!(
+                                    "object `{}` needs `{}` in pass {} with {}, which the material's [[exclude]] rules leave out",
+                                    object.name,
+                                    m.name,
+                                    pass.name(),
+                                    axes.join(", ")
+                                ))
+                                .with_hint("fix the axis values in `features`, or take the axis out of `switchable`"),
+                            );
+                            continue;
+                        }
+                        add(mi, perm, Reason::Object { object: object.name.clone(), pass: fp.name.clone() });
                     }
-                } else {
-                    vec![0]
-                };
-                choices.push(values);
-            }
-            for values in product(&choices) {
-                let perm = Permutation { pass, values };
-                if excluded(m, &perm) {
-                    let axes: Vec<String> = perm.live_axes(m).iter().map(|(a, v)| format!("{a}={v}")).collect();
-                    diags.push(
-                        Diagnostic::at(&scene.file, object.span.clone(), format!(
-                            "object `{}` needs `{}` in pass {} with {}, which the material's [[exclude]] rules leave out",
-                            object.name,
-                            m.name,
-                            pass.name(),
-                            axes.join(", ")
-                        ))
-                        .with_hint("fix the axis values in `features`, or take the axis out of `switchable`"),
-                    );
-                    continue;
                 }
-                add(mi, perm, Reason::Object { object: object.name.clone(), pass: pass.name().into() });
+            }
+            kind => {
+                let Some(mi) = kind.material().and_then(find) else { continue };
+                let m = &library.materials[mi];
+                for &pass in &m.passes {
+                    let perm = Permutation { pass, values: vec![0; m.axes.len()] };
+                    if !excluded(m, &perm) {
+                        add(mi, perm, Reason::Effect { pass: fp.name.clone() });
+                    }
+                }
             }
         }
     }
@@ -324,7 +334,7 @@ pub fn check_pack(scene: &Scene, library: &Library, pack: &Pack, pack_name: &str
                 Reason::Object { object, .. } => {
                     scene.objects.iter().find(|o| o.name == *object).map(|o| o.span.clone())
                 }
-                Reason::Engine { .. } => None,
+                Reason::Engine { .. } | Reason::Effect { .. } => None,
             })
             .unwrap_or(0..0);
         diags.push(

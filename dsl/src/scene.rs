@@ -138,6 +138,8 @@ pub struct Lightning {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fog {
+    /// Whether the materials apply it (a scene without `[fog]` has none).
+    pub enabled: bool,
     pub color: [f32; 3],
     pub start: f32,
     pub end: f32,
@@ -147,25 +149,60 @@ pub struct Fog {
     pub glow: f32,
 }
 
+/// A value the scene gives an effect parameter, before it is checked against the parameter's
+/// type (the scene parser does not know the effect library).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ToneMap {
-    /// The four control points of the artist spline: input luminance.
-    pub spline_x: [f32; 4],
-    /// Output value at each control point.
-    pub spline_y: [f32; 4],
-    pub exposure: f32,
+pub enum SceneValue {
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Numbers(Vec<f64>),
+    Text(String),
 }
 
-/// Effects a scene turns on; the runtime creates only their passes and targets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Effects {
-    pub shadows: bool,
-    pub fog: bool,
-    pub glow: bool,
-    pub tonemap: bool,
-    pub reflections: bool,
-    pub rain: bool,
-    pub ripples: bool,
+impl SceneValue {
+    /// The value as `ty`'s numbers, if it has that shape (an integer is also a float).
+    pub fn as_type(&self, ty: crate::effect::EffectParamType) -> Option<Vec<f64>> {
+        use crate::effect::EffectParamType as T;
+        match (self, ty) {
+            (Self::Bool(b), T::Bool) => Some(vec![f64::from(u8::from(*b))]),
+            (Self::Int(i), T::Int) => Some(vec![*i as f64]),
+            (Self::Int(i), T::Float) => Some(vec![*i as f64]),
+            (Self::Float(x), T::Float) => Some(vec![*x]),
+            (Self::Numbers(v), t) if t.components() > 1 && v.len() == t.components() => Some(v.clone()),
+            _ => None,
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Bool(b) => format!("the boolean {b}"),
+            Self::Int(i) => format!("the integer {i}"),
+            Self::Float(x) => format!("the number {x}"),
+            Self::Numbers(v) => format!("{} numbers", v.len()),
+            Self::Text(t) => format!("the string \"{t}\""),
+        }
+    }
+}
+
+/// A keyframe of an effect's parameters: the values some parameters take at `time`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffectKey {
+    pub time: f32,
+    /// `(parameter, value, span of key = value)`.
+    pub values: Vec<(String, SceneValue, Range<usize>)>,
+}
+
+/// An effect the scene turns on (`[effects.NAME]`), with its parameter overrides and keyframes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffectUse {
+    pub name: String,
+    /// Span of the effect's name in the scene file.
+    pub span: Range<usize>,
+    /// `(parameter, value, span of key = value)`.
+    pub params: Vec<(String, SceneValue, Range<usize>)>,
+    /// Sorted by time.
+    pub keys: Vec<EffectKey>,
 }
 
 #[derive(Debug, Clone)]
@@ -183,8 +220,13 @@ pub struct Scene {
     pub lights: Vec<Light>,
     pub lightning: Lightning,
     pub fog: Fog,
-    pub tonemap: ToneMap,
-    pub effects: Effects,
+    /// The effects the scene turns on, in the order written.
+    pub effects: Vec<EffectUse>,
+    /// Folders of the scene's own effects and materials (beside the library's), resolved.
+    pub library: Vec<PathBuf>,
+    /// Device bytes the frame's render targets may take (`memory_budget_mb`; the chapter's
+    /// 256 MB by default).
+    pub memory_budget: u64,
     /// Ambient light term (linear RGB).
     pub ambient: [f32; 3],
     /// Range of the RGBS lightmaps (16 in the chapter).
@@ -194,12 +236,25 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// The ripple simulation the scene runs: its `[water]` settings when `effects.ripples` is
-    /// on. The runtime creates the simulation and `build --scene` its permutations from this.
+    /// The ripple simulation the scene runs: its `[water]` settings when it enables the
+    /// `water` effect. The runtime creates the simulation and `build --scene` its permutations
+    /// from this.
     pub fn ripple_water(&self) -> Option<&Water> {
-        self.water.as_ref().filter(|_| self.effects.ripples)
+        self.water.as_ref().filter(|_| self.enables(WATER_EFFECT))
+    }
+
+    /// Whether the scene turns on the effect of this name.
+    pub fn enables(&self, effect: &str) -> bool {
+        self.effects.iter().any(|e| e.name == effect)
+    }
+
+    pub fn effect(&self, effect: &str) -> Option<&EffectUse> {
+        self.effects.iter().find(|e| e.name == effect)
     }
 }
+
+/// The effect whose `[water]` settings drive the puddles' ripple simulation.
+pub const WATER_EFFECT: &str = "water";
 
 /// The ripple integrators, as the `integrator` axis of `water_ripples` names them. One home
 /// for compiler and runtime: the runtime's stability planner uses this type.
@@ -215,7 +270,7 @@ impl Integrator {
     pub const ALL: [Integrator; 4] =
         [Integrator::Euler, Integrator::SymplecticEuler, Integrator::Leapfrog, Integrator::CrankNicolson];
 
-    /// The axis value in `materials/water_ripples.toml`.
+    /// The axis value in `materials/water/water_ripples.toml`.
     pub fn axis_value(self) -> &'static str {
         match self {
             Self::Euler => "euler",

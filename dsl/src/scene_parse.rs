@@ -7,7 +7,8 @@
 //! (meshes, lightmaps, textures). The shape of the file:
 //!
 //! ```toml
-//! [scene]                      # name, resolution, frames, rate, ambient, lightmap_range
+//! [scene]                      # name, resolution, frames, rate, ambient, lightmap_range,
+//!                              # memory_budget_mb, library
 //! [camera]                     # fov, near, far, and at least one [[camera.keys]]
 //! [[camera.keys]]              # time, position, target
 //! [[objects]]                  # name, mesh, material, features, switchable, position,
@@ -16,9 +17,9 @@
 //! [[lights]]                   # kind, shadow, bake, position, direction, color,
 //!                              # intensity, radius, cone
 //! [lightning]                  # directions, opacity_bias, and [[lightning.keys]]
-//! [fog]                        # color, start, end, max, glow
-//! [tonemap]                    # spline_x, spline_y, exposure
-//! [effects]                    # shadows, fog, glow, tonemap, reflections, rain, ripples
+//! [fog]                        # enabled, color, start, end, max, glow (no table: no fog)
+//! [effects.NAME]               # turns effect NAME on; its parameter overrides
+//! [[effects.NAME.keys]]        # time, and the parameters it keyframes
 //! [water]                      # integrator, size, spacing, wave_speed, damping,
 //!                              # jacobi_sweeps, allow_euler, drops_per_second, drop_mass
 //! ```
@@ -71,6 +72,8 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         rate: 30.0,
         ambient: [0.0; 3],
         lightmap_range: 16.0,
+        memory_budget: crate::frame::DEFAULT_MEMORY_BUDGET,
+        library: Vec::new(),
     };
     let mut camera = None;
     let mut objects = Vec::new();
@@ -80,35 +83,28 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         keys: Vec::new(),
         opacity_bias: 0.0,
     };
-    let mut fog = Fog { color: [0.1, 0.11, 0.13], start: 10.0, end: 100.0, max: 1.0, glow: 0.0 };
-    let mut tonemap = ToneMap { spline_x: [0.0, 0.25, 1.0, 16.0], spline_y: [0.0, 0.3, 0.75, 1.0], exposure: 1.0 };
-    let mut effects = Effects {
-        shadows: false,
-        fog: false,
-        glow: false,
-        tonemap: false,
-        reflections: false,
-        rain: false,
-        ripples: false,
-    };
-    let mut spans = EffectSpans::default();
+    let mut fog = Fog { enabled: false, color: [0.1, 0.11, 0.13], start: 10.0, end: 100.0, max: 1.0, glow: 0.0 };
+    let mut effects = Vec::new();
     let mut water = None;
     for (key, value) in doc.get_ref().iter() {
         match key.get_ref().as_ref() {
-            "scene" => cx.header(value, &mut header),
+            "scene" => cx.header(value, &mut header, &root),
             "camera" => camera = cx.camera(value),
             "objects" => objects = cx.array_of_tables(value, "objects", |cx, t, span| cx.object(t, span, &root)),
             "lights" => lights = cx.array_of_tables(value, "lights", |cx, t, span| cx.light(t, span)),
             "lightning" => cx.lightning(value, &mut lightning),
             "fog" => cx.fog(value, &mut fog),
-            "tonemap" => cx.tonemap(value, &mut tonemap),
-            "effects" => spans = cx.effects(value, &mut effects),
+            "tonemap" => {
+                cx.error(key.span(), "[tonemap] is now the `tonemap` effect's parameters").hint =
+                    Some("write them under [effects.tonemap]: spline_x, spline_y, exposure".into());
+            }
+            "effects" => effects = cx.effects(value),
             "water" => water = cx.water(value),
             other => cx.unknown_key(
                 key,
                 other,
                 "at the top level",
-                &["scene", "camera", "objects", "lights", "lightning", "fog", "tonemap", "effects", "water"],
+                &["scene", "camera", "objects", "lights", "lightning", "fog", "effects", "water"],
             ),
         }
     }
@@ -130,15 +126,17 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
                 Some(format!("the first is at line {line}; object names are unique"));
         }
     }
-    cx.check_shadow_lights(&lights, effects.shadows, spans.shadows);
-    if effects.ripples && !doc.get_ref().contains_key("water") {
-        let d = cx.error(spans.ripples.unwrap_or(0..0), "ripples are on, but the scene has no [water] table");
-        d.label = Some("the simulation needs its settings".into());
-        d.hint = Some(
-            "add [water] with `integrator`, `size`, `spacing`, `wave_speed`, `damping`, \
-             or turn `effects.ripples` off"
-                .into(),
-        );
+    cx.check_shadow_lights(&lights);
+    if let Some(water) = effects.iter().find(|e: &&EffectUse| e.name == WATER_EFFECT) {
+        if !doc.get_ref().contains_key("water") {
+            let d = cx.error(water.span.clone(), "the water effect is on, but the scene has no [water] table");
+            d.label = Some("the simulation needs its settings".into());
+            d.hint = Some(
+                "add [water] with `integrator`, `size`, `spacing`, `wave_speed`, `damping`, \
+                 or remove [effects.water]"
+                    .into(),
+            );
+        }
     }
 
     if !cx.diags.is_empty() {
@@ -157,19 +155,13 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         lights,
         lightning,
         fog,
-        tonemap,
         effects,
+        library: header.library,
+        memory_budget: header.memory_budget,
         ambient: header.ambient,
         lightmap_range: header.lightmap_range,
         water,
     })
-}
-
-/// Where `[effects]` turns on what later checks refer to.
-#[derive(Default)]
-struct EffectSpans {
-    shadows: Option<Range<usize>>,
-    ripples: Option<Range<usize>>,
 }
 
 struct Header {
@@ -179,6 +171,8 @@ struct Header {
     rate: f32,
     ambient: [f32; 3],
     lightmap_range: f32,
+    memory_budget: u64,
+    library: Vec<PathBuf>,
 }
 
 struct Cx {
@@ -373,7 +367,7 @@ impl Cx {
         Some(root.join(s))
     }
 
-    fn header(&mut self, value: &Value, h: &mut Header) {
+    fn header(&mut self, value: &Value, h: &mut Header, root: &Path) {
         let Some(table) = self.table(value, "scene") else { return };
         for (key, value) in table.iter() {
             match key.get_ref().as_ref() {
@@ -404,11 +398,44 @@ impl Cx {
                     h.lightmap_range =
                         self.ranged(value, "scene.lightmap_range", 1.0, 1024.0, false).unwrap_or(h.lightmap_range)
                 }
+                "memory_budget_mb" => {
+                    if let Some(mb) = self.integer(value, "scene.memory_budget_mb", 1, 1 << 20) {
+                        h.memory_budget = u64::from(mb) << 20;
+                    }
+                }
+                "library" => {
+                    let DeValue::Array(items) = value.get_ref() else {
+                        self.wrong_type(value, "scene.library", "an array of folder paths");
+                        continue;
+                    };
+                    for item in items.iter() {
+                        if let Some(path) = self.path(item, "scene.library[]", root) {
+                            if path.is_dir() {
+                                h.library.push(path);
+                            } else {
+                                self.error(
+                                    item.span(),
+                                    format!("library folder `{}` does not exist", path.display()),
+                                )
+                                .hint = Some("a scene's own effects and materials live in a folder beside it".into());
+                            }
+                        }
+                    }
+                }
                 other => self.unknown_key(
                     key,
                     other,
                     "in [scene]",
-                    &["name", "resolution", "frames", "rate", "ambient", "lightmap_range"],
+                    &[
+                        "name",
+                        "resolution",
+                        "frames",
+                        "rate",
+                        "ambient",
+                        "lightmap_range",
+                        "memory_budget_mb",
+                        "library",
+                    ],
                 ),
             }
         }
@@ -779,7 +806,7 @@ impl Cx {
         ok.then_some(light)
     }
 
-    fn check_shadow_lights(&mut self, lights: &[Light], shadows_on: bool, shadows_span: Option<Range<usize>>) {
+    fn check_shadow_lights(&mut self, lights: &[Light]) {
         let shadow: Vec<&Light> = lights.iter().filter(|l| l.casts_shadow).collect();
         if shadow.len() > 1 {
             let first_line = self.file.line_col(shadow[0].span.start).0;
@@ -790,10 +817,6 @@ impl Cx {
                     "the scene has one shadow map: only one light casts shadows (the first is at line {first_line})"
                 ));
             }
-        } else if shadow.is_empty() && shadows_on {
-            let span = shadows_span.unwrap_or(0..0);
-            self.error(span, "shadows are on, but no light casts them").hint =
-                Some("give one light `shadow = true`, or turn `effects.shadows` off".into());
         }
     }
 
@@ -855,14 +878,16 @@ impl Cx {
 
     fn fog(&mut self, value: &Value, f: &mut Fog) {
         let Some(table) = self.table(value, "fog") else { return };
+        f.enabled = true;
         for (key, value) in table.iter() {
             match key.get_ref().as_ref() {
+                "enabled" => f.enabled = self.boolean(value, "fog.enabled").unwrap_or(true),
                 "color" => f.color = self.non_negative::<3>(value, "fog.color").unwrap_or(f.color),
                 "start" => f.start = self.ranged(value, "fog.start", 0.0, f64::INFINITY, false).unwrap_or(f.start),
                 "end" => f.end = self.ranged(value, "fog.end", 0.0, f64::INFINITY, false).unwrap_or(f.end),
                 "max" => f.max = self.ranged(value, "fog.max", 0.0, 1.0, false).unwrap_or(f.max),
                 "glow" => f.glow = self.ranged(value, "fog.glow", 0.0, 16.0, false).unwrap_or(f.glow),
-                other => self.unknown_key(key, other, "in [fog]", &["color", "start", "end", "max", "glow"]),
+                other => self.unknown_key(key, other, "in [fog]", &["enabled", "color", "start", "end", "max", "glow"]),
             }
         }
         if f.start > f.end {
@@ -871,73 +896,103 @@ impl Cx {
         }
     }
 
-    fn tonemap(&mut self, value: &Value, t: &mut ToneMap) {
-        let Some(table) = self.table(value, "tonemap") else { return };
+    /// `[effects.NAME]` tables: each turns an effect on, its keys override parameters, and
+    /// `[[effects.NAME.keys]]` keyframe them. Types are checked against the effect later.
+    fn effects(&mut self, value: &Value) -> Vec<EffectUse> {
+        let Some(table) = self.table(value, "effects") else { return Vec::new() };
+        let mut out = Vec::new();
         for (key, value) in table.iter() {
-            match key.get_ref().as_ref() {
-                "spline_x" => {
-                    if let Some(x) = self.non_negative::<4>(value, "tonemap.spline_x") {
-                        if x.windows(2).all(|w| w[0] < w[1]) {
-                            t.spline_x = x;
-                        } else {
-                            self.error(value.span(), "`tonemap.spline_x` must be increasing").hint =
-                                Some("the four control points are input luminances from dark to bright".into());
-                        }
-                    }
-                }
-                "spline_y" => {
-                    if let Some(y) = self.non_negative::<4>(value, "tonemap.spline_y") {
-                        if y.iter().all(|v| *v <= 1.0) {
-                            t.spline_y = y;
-                        } else {
-                            self.error(value.span(), "`tonemap.spline_y` values are display values in [0, 1]");
-                        }
-                    }
-                }
-                "exposure" => {
-                    t.exposure = self.ranged(value, "tonemap.exposure", 0.0625, 16.0, false).unwrap_or(t.exposure)
-                }
-                other => self.unknown_key(key, other, "in [tonemap]", &["spline_x", "spline_y", "exposure"]),
+            let name = key.get_ref().to_string();
+            let span = key.span();
+            if let DeValue::Boolean(_) = value.get_ref() {
+                self.error(key.span().start..value.span().end, format!("`effects.{name}` is a boolean")).hint =
+                    Some(format!(
+                        "effects are turned on by name: write [effects.{name}] (with its parameter overrides), \
+                     and leave it out to turn it off"
+                    ));
+                continue;
             }
+            let Some(t) = self.table(value, &format!("effects.{name}")) else { continue };
+            let mut use_ = PendingUse { name: name.clone(), span, params: Vec::new(), keys: Vec::new() };
+            for (k, v) in t.iter() {
+                if k.get_ref() == "keys" {
+                    let DeValue::Array(items) = v.get_ref() else {
+                        self.wrong_type(
+                            v,
+                            &format!("effects.{name}.keys"),
+                            "an array of tables, [[effects.NAME.keys]]",
+                        );
+                        continue;
+                    };
+                    for item in items.iter() {
+                        let Some(kt) = self.table(item, &format!("effects.{name}.keys[]")) else { continue };
+                        let mut time = None;
+                        let mut values = Vec::new();
+                        for (kk, kv) in kt.iter() {
+                            if kk.get_ref() == "time" {
+                                time = self.ranged(kv, &format!("effects.{name}.keys.time"), 0.0, 1e6, false);
+                            } else if let Some(sv) =
+                                self.scene_value(kv, &format!("effects.{name}.keys.{}", kk.get_ref()))
+                            {
+                                values.push((kk.get_ref().to_string(), sv, kk.span().start..kv.span().end));
+                            }
+                        }
+                        match time {
+                            Some(time) => use_.keys.push((EffectKey { time, values }, item.span())),
+                            None if !kt.contains_key("time") => {
+                                self.error(item.span(), format!("a key of effect `{name}` has no `time`")).hint = Some(
+                                    "each [[effects.NAME.keys]] gives a `time` in seconds and the values at it".into(),
+                                );
+                            }
+                            None => {}
+                        }
+                    }
+                } else if let Some(sv) = self.scene_value(v, &format!("effects.{name}.{}", k.get_ref())) {
+                    use_.params.push((k.get_ref().to_string(), sv, k.span().start..v.span().end));
+                }
+            }
+            self.check_sorted(use_.keys.iter().map(|(k, s)| (k.time, s.clone())), &format!("effects.{name}.keys"));
+            out.push(EffectUse {
+                name: use_.name,
+                span: use_.span,
+                params: use_.params,
+                keys: use_.keys.into_iter().map(|(k, _)| k).collect(),
+            });
         }
+        out
     }
 
-    /// The effects table; returns the spans of `shadows = ...` and `ripples = ...`, if set.
-    fn effects(&mut self, value: &Value, e: &mut Effects) -> EffectSpans {
-        let mut spans = EffectSpans::default();
-        let Some(table) = self.table(value, "effects") else { return spans };
-        for (key, value) in table.iter() {
-            let k = key.get_ref().as_ref();
-            let slot = match k {
-                "shadows" => {
-                    spans.shadows = Some(key.span().start..value.span().end);
-                    &mut e.shadows
+    fn scene_value(&mut self, v: &Value, what: &str) -> Option<SceneValue> {
+        let value = match v.get_ref() {
+            DeValue::Boolean(b) => SceneValue::Bool(*b),
+            DeValue::Integer(i) => SceneValue::Int(i64::from_str_radix(&i.as_str().replace('_', ""), i.radix()).ok()?),
+            DeValue::Float(_) => SceneValue::Float(number_of(v).filter(|x| x.is_finite())?),
+            DeValue::String(s) => SceneValue::Text(s.to_string()),
+            DeValue::Array(items) => {
+                let nums: Option<Vec<f64>> = items.iter().map(|i| number_of(i).filter(|x| x.is_finite())).collect();
+                match nums {
+                    Some(n) if !n.is_empty() => SceneValue::Numbers(n),
+                    _ => {
+                        self.wrong_type(v, what, "finite numbers");
+                        return None;
+                    }
                 }
-                "fog" => &mut e.fog,
-                "glow" => &mut e.glow,
-                "tonemap" => &mut e.tonemap,
-                "reflections" => &mut e.reflections,
-                "rain" => &mut e.rain,
-                "ripples" => {
-                    spans.ripples = Some(key.span().start..value.span().end);
-                    &mut e.ripples
-                }
-                other => {
-                    self.unknown_key(
-                        key,
-                        other,
-                        "in [effects]",
-                        &["shadows", "fog", "glow", "tonemap", "reflections", "rain", "ripples"],
-                    );
-                    continue;
-                }
-            };
-            if let Some(b) = self.boolean(value, &format!("effects.{k}")) {
-                *slot = b;
             }
-        }
-        spans
+            _ => {
+                self.wrong_type(v, what, "a number, numbers or a boolean");
+                return None;
+            }
+        };
+        Some(value)
     }
+}
+
+/// An effect use while its keys still carry their spans for the order check.
+struct PendingUse {
+    name: String,
+    span: Range<usize>,
+    params: Vec<(String, SceneValue, Range<usize>)>,
+    keys: Vec<(EffectKey, Range<usize>)>,
 }
 
 const OBJECT_KEYS: [&str; 13] = [

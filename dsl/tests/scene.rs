@@ -10,7 +10,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use downpour_dsl::build::{load_library, Library, LibraryPaths};
-use downpour_dsl::scene::{LightKind, ParamOverride};
+use downpour_dsl::scene::{LightKind, ParamOverride, SceneValue};
 use downpour_dsl::scene_parse::{check_against_library, load_scene};
 
 fn tests_dir() -> PathBuf {
@@ -72,8 +72,12 @@ fn a_scene_using_every_table_parses_to_what_it_says() {
     assert_eq!(scene.lightning.keys[1].brightness, [4.0, 1.0]);
     assert_eq!(scene.lightning.opacity_bias, 0.25);
     assert_eq!((scene.fog.start, scene.fog.end, scene.fog.max), (5.0, 50.0, 0.8));
-    assert_eq!(scene.tonemap.exposure, 1.5);
-    assert!(scene.effects.shadows && scene.effects.rain && !scene.effects.ripples);
+    let tonemap = scene.effect("tonemap").expect("the tone map is on");
+    assert_eq!(
+        tonemap.params.iter().find(|(p, _, _)| p == "exposure").map(|(_, v, _)| v),
+        Some(&SceneValue::Float(1.5))
+    );
+    assert!(scene.enables("street") && scene.enables("glow") && !scene.enables("water"));
 }
 
 fn run_case(case: &Path, library: &Library) -> Result<(), String> {

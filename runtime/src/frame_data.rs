@@ -243,8 +243,8 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
     put("ambient", &[a[0], a[1], a[2], scene.lightmap_range]);
     let fog = &scene.fog;
     put("fog_color", &[fog.color[0], fog.color[1], fog.color[2], 0.0]);
-    // Without the fog effect the cap is 0, which turns Listing 2 into the identity.
-    let (max_fog, fog_glow) = if scene.effects.fog { (fog.max, fog.glow) } else { (0.0, 0.0) };
+    // Without fog the cap is 0, which turns Listing 2 into the identity.
+    let (max_fog, fog_glow) = if fog.enabled { (fog.max, fog.glow) } else { (0.0, 0.0) };
     put("fog_params", &[fog.start, fog.end, max_fog, fog_glow]);
     let flash = lightning_at(&scene.lightning, inputs.time);
     put("lightning", &[flash[0], flash[1], scene.lightning.opacity_bias, 0.0]);

@@ -3,13 +3,15 @@
 //! remaining passes touch, inserts the barriers between them, begins and ends dynamic
 //! rendering, and wraps every pass in GPU timestamps.
 //!
-//! Building a graph is declarative ([`GraphBuilder`]); the effect modules add their passes and
-//! targets, and the renderer records each pass's draws through the callback of
-//! [`FrameGraph::execute`]. Ordering follows the data: a pass that reads a target runs after
-//! the pass that last wrote it (in declaration order), and a pass that writes one runs after
-//! every earlier pass that read or wrote it, so ping-pong chains (the Kawase glow) keep their
-//! order. Each frame starts every target as [`Access::Nothing`] (its contents discarded):
-//! every target's first use in a frame must clear it or overwrite it entirely.
+//! Building a graph is declarative ([`GraphBuilder`]); the renderer declares the passes and
+//! targets of the scene's resolved effects ([`downpour_dsl::frame::Frame`]) and records each
+//! pass's draws through the callback of [`FrameGraph::execute`]. Passes are declared in frame
+//! order, so a pass reads what the passes before it wrote; which passes run is
+//! [`downpour_dsl::frame::plan`], the one rule the compiler's reachability also uses. Each
+//! frame starts every target as [`Access::Nothing`] (its contents discarded): every target's
+//! first use in a frame must clear it or overwrite it entirely.
+
+use downpour_dsl::frame::{self, PlanPass};
 
 use crate::vulkan::{
     vk, Access, ColorAttachment, CommandRecorder, DepthAttachment, Device, GpuTimer, Image, ImageDesc, RenderingDesc,
@@ -26,16 +28,16 @@ pub enum TargetSize {
 }
 
 /// A render target a pass can declare.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct TargetDesc {
-    pub name: &'static str,
+    pub name: String,
     pub format: vk::Format,
     pub size: TargetSize,
 }
 
 impl TargetDesc {
-    pub fn new(name: &'static str, format: vk::Format, size: TargetSize) -> Self {
-        Self { name, format, size }
+    pub fn new(name: impl Into<String>, format: vk::Format, size: TargetSize) -> Self {
+        Self { name: name.into(), format, size }
     }
 
     pub fn extent(&self, output: vk::Extent2D) -> vk::Extent2D {
@@ -154,13 +156,22 @@ impl GraphBuilder {
         }
         let mut images = Vec::with_capacity(self.targets.len());
         for (i, desc) in self.targets.iter().enumerate() {
-            let usage = plan.usage[i];
+            let mut usage = plan.usage[i];
+            if self.keep_unused && usage.is_empty() {
+                let depth = matches!(desc.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT);
+                usage = vk::ImageUsageFlags::SAMPLED
+                    | if depth {
+                        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                    } else {
+                        vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    };
+            }
             images.push(if usage.is_empty() {
                 None
             } else {
                 let extent = desc.extent(self.output_extent);
                 let image_desc = ImageDesc::flat(desc.format, extent.width, extent.height, usage);
-                Some(Image::new(device, desc.name, image_desc)?)
+                Some(Image::new(device, &desc.name, image_desc)?)
             });
         }
         Ok(FrameGraph { targets: self.targets, images, passes: self.passes, order: plan.order, outputs: self.outputs })
@@ -184,8 +195,8 @@ fn usage_for(access: Access) -> vk::ImageUsageFlags {
     }
 }
 
-/// Culls passes that feed no output, orders the rest by their data dependencies (declaration
-/// order among independent passes) and derives each kept target's usage flags.
+/// Culls passes that feed no output ([`downpour_dsl::frame::plan`]): the rest run in
+/// declaration order. Derives each kept target's usage flags.
 fn plan(passes: &[PassDecl], target_count: usize, outputs: &[(TargetId, Access)]) -> Result<Plan> {
     for pass in passes {
         if let Some(u) = pass.uses().find(|u| u.target.0 >= target_count) {
@@ -195,59 +206,16 @@ fn plan(passes: &[PassDecl], target_count: usize, outputs: &[(TargetId, Access)]
             });
         }
     }
-    // Backwards from the outputs: a pass is needed if it writes an output, or a target that a
-    // later needed pass reads before anyone else overwrites it.
-    let mut needed = vec![false; passes.len()];
-    let mut wanted: Vec<bool> = vec![false; target_count];
-    for (t, _) in outputs {
-        wanted[t.0] = true;
-    }
-    for (i, pass) in passes.iter().enumerate().rev() {
-        let writes_wanted = pass.writes.iter().any(|w| wanted[w.target.0]);
-        if !writes_wanted {
-            continue;
-        }
-        needed[i] = true;
-        // What it writes is satisfied here for everything before it, unless it also reads it
-        // (a load, as the transparent pass loads the HDR target).
-        for w in &pass.writes {
-            let loads = w.clear.is_none() || pass.reads.iter().any(|r| r.target == w.target);
-            wanted[w.target.0] = loads;
-        }
-        for r in &pass.reads {
-            wanted[r.target.0] = true;
-        }
-    }
-
-    // Dependencies among the needed passes, then Kahn's algorithm taking the earliest ready.
-    let kept: Vec<usize> = (0..passes.len()).filter(|&i| needed[i]).collect();
-    let mut deps: Vec<Vec<usize>> = vec![Vec::new(); passes.len()];
-    for (k, &b) in kept.iter().enumerate() {
-        for &a in &kept[..k] {
-            let pa = &passes[a];
-            let pb = &passes[b];
-            let a_writes = |t: TargetId| pa.writes.iter().any(|w| w.target == t);
-            let a_uses = |t: TargetId| pa.uses().any(|u| u.target == t);
-            let depends = pb.reads.iter().any(|r| a_writes(r.target)) || pb.writes.iter().any(|w| a_uses(w.target));
-            if depends {
-                deps[b].push(a);
-            }
-        }
-    }
-    let mut order = Vec::with_capacity(kept.len());
-    let mut done = vec![false; passes.len()];
-    while order.len() < kept.len() {
-        let next = kept.iter().copied().find(|&p| !done[p] && deps[p].iter().all(|&d| done[d]));
-        let Some(next) = next else {
-            return Err(RuntimeError::InvalidDescription {
-                what: "frame graph",
-                reason: "the passes' target uses form a cycle".to_owned(),
-            });
-        };
-        done[next] = true;
-        order.push(PassId(next));
-    }
-
+    let abstract_passes: Vec<PlanPass> = passes
+        .iter()
+        .map(|p| PlanPass {
+            reads: p.reads.iter().map(|r| r.target.0).collect(),
+            writes: p.writes.iter().map(|w| (w.target.0, w.clear.is_none())).collect(),
+            excluded: false,
+        })
+        .collect();
+    let output_ids: Vec<usize> = outputs.iter().map(|(t, _)| t.0).collect();
+    let order: Vec<PassId> = frame::plan(&abstract_passes, target_count, &output_ids).into_iter().map(PassId).collect();
     let mut usage = vec![vk::ImageUsageFlags::empty(); target_count];
     for &PassId(p) in &order {
         for u in passes[p].uses() {
@@ -295,8 +263,8 @@ impl FrameGraph {
     }
 
     /// The names of the targets that were created.
-    pub fn created_targets(&self) -> Vec<&'static str> {
-        self.targets.iter().zip(&self.images).filter(|(_, i)| i.is_some()).map(|(t, _)| t.name).collect()
+    pub fn created_targets(&self) -> Vec<&str> {
+        self.targets.iter().zip(&self.images).filter(|(_, i)| i.is_some()).map(|(t, _)| t.name.as_str()).collect()
     }
 
     /// Records one frame: for each pass in order, the barriers its uses need, its rendering
@@ -400,9 +368,10 @@ mod tests {
     }
 
     #[test]
-    fn passes_follow_their_data_and_unused_ones_are_culled() {
+    fn passes_feeding_the_output_run_in_declaration_order_and_unused_ones_are_culled() {
         let (mut passes, t) = graph();
-        // The tone map is declared first but reads what the blur chain writes.
+        // The tone map, declared before the passes it reads, would read last frame's targets:
+        // in frame order it comes after them.
         let tonemap = passes.remove(1);
         passes.push(tonemap);
         let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
@@ -410,6 +379,16 @@ mod tests {
         assert_eq!(names, ["shadow", "main", "blur0", "blur1", "blur2", "tonemap"]);
         assert!(plan.usage[2].contains(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::COLOR_ATTACHMENT));
         assert!(plan.usage[4].contains(vk::ImageUsageFlags::TRANSFER_SRC));
+    }
+
+    #[test]
+    fn a_pass_whose_result_is_overwritten_before_it_is_read_is_culled() {
+        let (passes, t) = graph();
+        // blur1's output (glow b) is never read before the frame ends: only glow a feeds the
+        // tone map, and the tone map is declared before the blur chain runs.
+        let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
+        let names: Vec<&str> = plan.order.iter().map(|p| passes[p.0].name.as_str()).collect();
+        assert_eq!(names, ["tonemap"]);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
+use downpour_dsl::effect::TargetFormat;
 use downpour_dsl::layout::{BindingKind, Reflection};
 use downpour_dsl::material::Stage;
 use downpour_dsl::pack::{MaterialEntry, Pack, PermutationEntry};
@@ -30,8 +31,21 @@ pub const SCENE_DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 pub const SHADOW_FORMAT: vk::Format = vk::Format::D16_UNORM;
 /// The tone-mapped output that is written to PNG.
 pub const DISPLAY_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
-/// Fullscreen materials that write the display target rather than an HDR one.
-pub const DISPLAY_MATERIALS: &[&str] = &["tonemap"];
+
+/// The Vulkan format of an effect file's target format.
+pub fn target_format(format: TargetFormat) -> vk::Format {
+    match format {
+        TargetFormat::Rgb10a2 => vk::Format::A2B10G10R10_UNORM_PACK32,
+        TargetFormat::Rgba8 => vk::Format::R8G8B8A8_UNORM,
+        TargetFormat::Rgba8Srgb => vk::Format::R8G8B8A8_SRGB,
+        TargetFormat::Rgba16f => vk::Format::R16G16B16A16_SFLOAT,
+        TargetFormat::R32f => vk::Format::R32_SFLOAT,
+        TargetFormat::Rg32f => vk::Format::R32G32_SFLOAT,
+        TargetFormat::Rgba32f => vk::Format::R32G32B32A32_SFLOAT,
+        TargetFormat::D16 => vk::Format::D16_UNORM,
+        TargetFormat::D32f => vk::Format::D32_SFLOAT,
+    }
+}
 
 /// Where a permutation draws: attachment formats, depth test and blending.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -61,11 +75,7 @@ impl PassTargets {
                 blend: if blend == BlendMode::Replace { BlendMode::Alpha } else { blend },
                 depth: depth_test(SCENE_DEPTH_FORMAT, false),
             },
-            "post" => {
-                let format =
-                    if DISPLAY_MATERIALS.contains(&material.name.as_str()) { DISPLAY_FORMAT } else { HDR_FORMAT };
-                Self::Graphics { color: Some(format), blend: BlendMode::Replace, depth: None }
-            }
+            "post" => Self::Graphics { color: Some(HDR_FORMAT), blend, depth: None },
             "simulate" => Self::Compute,
             other => {
                 return Err(RuntimeError::InvalidDescription {
@@ -73,6 +83,32 @@ impl PassTargets {
                     reason: format!("material `{}` has a permutation for unknown pass `{other}`", material.name),
                 })
             }
+        })
+    }
+}
+
+impl PassTargets {
+    /// The targets of `pass` for a permutation of `material`, drawing into the attachment
+    /// formats a frame pass writes: the pass's defaults with the formats replaced.
+    pub fn with_formats(
+        pass: &str,
+        material: &MaterialEntry,
+        color: Option<vk::Format>,
+        depth: Option<vk::Format>,
+    ) -> Result<Self> {
+        Ok(match Self::for_pass(pass, material)? {
+            Self::Graphics { blend, depth: d, .. } => Self::Graphics {
+                color,
+                blend,
+                depth: match (d, depth) {
+                    (Some(state), Some(format)) => Some(DepthState { format, ..state }),
+                    (None, Some(format)) => {
+                        Some(DepthState { format, compare: vk::CompareOp::LESS_OR_EQUAL, write: false })
+                    }
+                    (_, None) => None,
+                },
+            },
+            Self::Compute => Self::Compute,
         })
     }
 }

@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use downpour_dsl::pack::Pack;
-use downpour_dsl::scene::Scene;
+use downpour_dsl::scene::{Scene, SceneValue};
 use downpour_runtime::frame_data::lightning_at;
 use downpour_runtime::render::{render_on, RenderOptions};
 use downpour_runtime::vulkan::{write_png, Rgba8Image};
@@ -159,10 +159,13 @@ fn goldens_match() {
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
     let mut plain = support::street_scene(dir.path(), "street_plain");
-    plain.effects.shadows = false;
-    plain.effects.glow = false;
-    plain.effects.tonemap = false;
-    plain.effects.fog = false;
+    // No shadow map, no glow, no fog, and a tone map that is a straight line.
+    let line = SceneValue::Numbers(vec![0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]);
+    plain.effects = vec![
+        support::effect("street", &[("shadows", SceneValue::Bool(false))]),
+        support::effect("tonemap", &[("spline_x", line.clone()), ("spline_y", line)]),
+    ];
+    plain.fog.enabled = false;
     scenes.push(plain);
 
     let mut failures = Vec::new();

@@ -49,7 +49,7 @@ fn only_a_scene_with_ripples_creates_the_simulation_and_its_images() {
     assert!(!without.passes.iter().any(|p| p.name == "ripples"), "a ripples timing without ripples");
 
     let mut wet = dry.clone();
-    wet.effects.ripples = true;
+    wet.effects.push(support::effect("water", &[]));
     wet.water = Some(Water { size: 128, ..Water::default() });
     let with = render(&pack, &wet, &options(1, [64, 36])).report;
     let water = with.water.as_ref().expect("a water report");

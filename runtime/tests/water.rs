@@ -25,7 +25,7 @@ fn water_pack() -> Arc<Pack> {
         let materials = dir.path().join("materials");
         std::fs::create_dir_all(&materials).expect("materials folder");
         for name in ["water_ripples.toml", "water_seed.toml", "water_normals.toml"] {
-            std::fs::copy(root.join("materials").join(name), materials.join(name)).expect("copy material");
+            std::fs::copy(root.join("materials/water").join(name), materials.join(name)).expect("copy material");
         }
         let paths = LibraryPaths::new(materials, "materials", root.join("includes"), "includes");
         let out = dir.path().join("water.pack");

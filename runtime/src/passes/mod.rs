@@ -1,13 +1,14 @@
-//! The effects, one module per family, on top of the frame graph: [`lighting`] (the shadow
-//! map, the main HDR pass and the transparent pass: everything that draws scene objects) and
-//! [`post`] (the Kawase glow and the four-point tone map: fullscreen passes).
+//! The generic pass kinds effect files are made of, on top of the frame graph: [`scene`]
+//! (draw the objects' permutations of one material pass from one view) and fullscreen passes
+//! (one material over its inputs, set up by the renderer with the helpers here). No effect's
+//! logic lives here: which passes a frame has, what they read and write and which material
+//! each binds come from the effect files.
 //!
-//! Both bind resources the same way: a permutation's reflection lists its bindings by set and
-//! name, and [`allocate_sets`] asks the caller what to bind for each one. A [`Draw`] is a
-//! pipeline, its descriptor sets and what to draw; recording is the same for both families.
+//! Every kind binds resources the same way: a permutation's reflection lists its bindings by
+//! set and name, and [`allocate_sets`] asks the caller what to bind for each one. A [`Draw`] is
+//! a pipeline, its descriptor sets and what to draw; recording is the same for every kind.
 
-pub mod lighting;
-pub mod post;
+pub mod scene;
 
 use downpour_dsl::layout::{BindingDesc, Reflection};
 

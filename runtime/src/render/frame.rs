@@ -2,10 +2,10 @@
 //! frame graph recorded with GPU timestamps around every pass, and the display target read
 //! back as opaque RGBA8.
 
-use super::setup::{PassWork, Renderer};
+use super::setup::Renderer;
 use super::{RenderError, RIPPLES_PASS};
 use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
-use crate::passes::{record_draws, Draw};
+use crate::passes::record_draws;
 use crate::vulkan::{Access, PassTiming, Rgba8Image};
 use crate::water::PuddleWater;
 
@@ -32,6 +32,7 @@ impl Renderer<'_> {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
+        self.update_params(time)?;
         // The ripples first, in their own submission: the main pass samples what they wrote.
         let ripples_ms = match self.water.as_mut() {
             Some(water) => Some(water.frame(self.device)?),
@@ -47,11 +48,7 @@ impl Renderer<'_> {
                 rec.transition(map, Access::ComputeShaderWrite, Access::FragmentShaderRead);
             }
             this.graph.execute(rec, timer.as_mut(), |pass, rec| {
-                let draws: &[Draw] = match this.work.get(&pass) {
-                    Some(PassWork::Scene(p)) => this.scene_draws.get(p).map_or(&[], Vec::as_slice),
-                    Some(PassWork::Post(i)) => std::slice::from_ref(&this.post_draws[*i]),
-                    None => &[],
-                };
+                let draws = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
                 record_draws(rec, &this.library, draws, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
             })?;
             if let Some(map) = ripple_map {
@@ -77,7 +74,6 @@ impl Renderer<'_> {
             texel[3] = u8::MAX;
         }
         let pixels = Rgba8Image { width: self.extent.width, height: self.extent.height, pixels };
-        let _ = &self.models;
         Ok((pixels, timings))
     }
 }

@@ -2,16 +2,14 @@
 //!
 //! [`render`] opens a device, [`render_on`] uses one the caller holds (tests keep theirs to
 //! check validation). Setup, before the first frame (`setup.rs`): check that every permutation
-//! the scene can bind is in the pack ([`lighting::resolve_objects`], and the post materials),
-//! load meshes and textures, declare the frame graph from the scene's effects (only the passes
-//! and targets it needs), create the pipelines and descriptor sets. Each frame (`frame.rs`):
+//! the scene can bind is in the pack, resolve the scene's effects into a frame (from the effect
+//! files the pack carries), load meshes and textures, declare the frame graph of the passes that
+//! run (only the targets they touch), create the pipelines and descriptor sets. Each frame (`frame.rs`):
 //! write the frame globals for the frame's time (camera path, lightning timeline), record the
 //! graph with GPU timestamps around every pass, read the display target back; the loop here
 //! writes it as PNG when an output folder is given. The [`RenderReport`] (`report.rs`) has
 //! per-pass GPU milliseconds (median over frames), CPU milliseconds per frame and device
 //! memory by category against the chapter's 256 MB budget.
-//!
-//! [`lighting::resolve_objects`]: crate::passes::lighting::resolve_objects
 
 mod frame;
 mod report;
@@ -26,6 +24,7 @@ use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::Scene;
 
 pub use report::{PassReport, RenderReport, WaterReport};
+pub use setup::{pack_effects, resolve_frame};
 
 use crate::scene_gpu::AssetError;
 use crate::vulkan::{Device, DeviceOptions, Rgba8Image, RuntimeError};
@@ -57,6 +56,9 @@ pub enum RenderError {
     Water { source: crate::water::StabilityError, rate: f32, span: Range<usize> },
     #[error("{0}")]
     Scene(String),
+    /// Problems in the scene's effects or the effect files, each at its file's line.
+    #[error("{0}")]
+    Diagnostics(downpour_dsl::Diagnostics),
     #[error(transparent)]
     Asset(#[from] AssetError),
     #[error(transparent)]
@@ -211,6 +213,7 @@ pub fn render_on(
         memory: device.memory_usage(),
         budget_bytes: MEMORY_BUDGET_BYTES,
         targets: renderer.graph.created_targets().iter().map(|s| s.to_string()).collect(),
+        effect_memory: renderer.frame.memory_by_effect(),
         pipelines: renderer.library.pipeline_count(),
         validation_messages: device.validation_messages().len(),
         files,

@@ -54,6 +54,9 @@ pub struct RenderReport {
     pub budget_bytes: u64,
     /// Render targets the frame graph created.
     pub targets: Vec<String>,
+    /// Device bytes of each effect's render targets, as the frame resolution estimated them
+    /// before anything was created (effect name, bytes).
+    pub effect_memory: Vec<(String, u64)>,
     pub pipelines: usize,
     pub validation_messages: usize,
     pub files: Vec<PathBuf>,
@@ -103,6 +106,7 @@ impl RenderReport {
                 "within_budget": self.memory.total() <= self.budget_bytes,
             },
             "targets": self.targets,
+            "effect_memory": self.effect_memory.iter().map(|(e, b)| serde_json::json!({ "effect": e, "bytes": b })).collect::<Vec<_>>(),
             "pipelines": self.pipelines,
             "validation_messages": self.validation_messages,
             "water": self.water.as_ref().map(|w| serde_json::json!({
@@ -160,6 +164,10 @@ impl RenderReport {
             None => s.push_str("\nRipples: no simulation\n"),
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
+        s.push_str("\n| effect | render-target bytes |\n|---|---:|\n");
+        for (effect, bytes) in &self.effect_memory {
+            s.push_str(&format!("| {effect} | {bytes} |\n"));
+        }
         s.push_str(&format!("Validation messages: {}\n", self.validation_messages));
         s
     }

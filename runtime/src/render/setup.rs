@@ -1,24 +1,30 @@
-//! Setup of a render, everything before the first frame: the permutation check, meshes and
-//! textures, the frame graph the scene's effects need, pipelines, buffers and descriptor sets,
-//! gathered in a [`Renderer`] that [`super::frame`] records frames with.
+//! Setup of a render, everything before the first frame: the scene's effects resolved into a
+//! frame ([`downpour_dsl::frame::resolve`], from the effect files the pack carries), the
+//! permutation check, meshes and textures, the frame graph of the running passes, pipelines,
+//! buffers and descriptor sets, gathered in a [`Renderer`] that [`super::frame`] records frames
+//! with. Every pass is one of the generic kinds: `scene` draws the objects that take part in
+//! its material pass, `fullscreen` one material over its inputs.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use downpour_dsl::effect::{Fallback, PassKind, PassParam, TargetFormat, View};
+use downpour_dsl::effect_parse::parse_effect;
+use downpour_dsl::frame::{self, Frame};
 use downpour_dsl::layout::{BindingDesc, BindingKind};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::{ParamOverride, Scene};
+use downpour_dsl::{Diagnostics, SourceFile};
 
 use super::{RenderError, RenderOptions};
 use crate::frame_data::{self, ROTATION_TEXTURE_SIZE};
-use crate::graph::{FrameGraph, GraphBuilder, PassId, TargetId};
+use crate::graph::{FrameGraph, GraphBuilder, PassDecl, PassId, TargetDesc, TargetId, TargetSize};
 use crate::math::{Mat4, Vec3};
-use crate::passes::lighting::{self, ScenePass};
-use crate::passes::post;
+use crate::passes::scene::{self as scene_pass, material_info};
 use crate::passes::{allocate_sets, Bound, Draw};
 use crate::scene_gpu::{self, GpuMesh, MeshData, TextureCache, TextureEncoding};
-use crate::shaders::{PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
+use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
 };
@@ -36,10 +42,12 @@ struct Samplers {
     rotation: Sampler,
 }
 
-/// What a pass records.
-pub(super) enum PassWork {
-    Scene(ScenePass),
-    Post(usize),
+/// A fullscreen pass's parameter block, rewritten each frame when its effect keyframes it.
+pub(super) struct ParamUpdate {
+    pub(super) buffer: usize,
+    pub(super) pass: usize,
+    /// Index into the pack's layouts: the material's parameter block.
+    pub(super) layout: u32,
 }
 
 /// Everything a frame records with, kept alive for as long as the render runs.
@@ -47,16 +55,17 @@ pub(super) struct Renderer<'a> {
     pub(super) device: &'a Device,
     pub(super) scene: &'a Scene,
     pub(super) library: PipelineLibrary,
+    pub(super) frame: Frame,
     pub(super) graph: FrameGraph,
     pub(super) extent: vk::Extent2D,
     pub(super) meshes: Vec<GpuMesh>,
-    pub(super) models: Vec<Mat4>,
     pub(super) bounds: (Vec3, Vec3),
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
-    pub(super) work: HashMap<PassId, PassWork>,
-    pub(super) scene_draws: HashMap<ScenePass, Vec<Draw>>,
-    pub(super) post_draws: Vec<Draw>,
+    /// The draws of each graph pass.
+    pub(super) work: HashMap<PassId, Vec<Draw>>,
+    pub(super) param_updates: Vec<ParamUpdate>,
+    pub(super) buffers: Vec<Buffer>,
     pub(super) timer: Option<GpuTimer>,
     pub(super) readback: Buffer,
     pub(super) display: TargetId,
@@ -66,7 +75,6 @@ pub(super) struct Renderer<'a> {
     pub(super) water_memory: Option<(u64, Vec<&'static str>)>,
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
-    _buffers: Vec<Buffer>,
     _fixed: Vec<Image>,
     /// The lattice a render keeping unused resources allocates for a scene without ripples.
     _unused_water: Option<LatticeImages>,
@@ -93,6 +101,59 @@ fn texture_encoding(binding: &str) -> TextureEncoding {
     }
 }
 
+/// The effect files a pack carries, parsed (a problem is reported at the effect file's line).
+pub fn pack_effects(pack: &Pack) -> Result<Vec<downpour_dsl::effect::Effect>, Diagnostics> {
+    let mut diags = Diagnostics::default();
+    let mut out = Vec::new();
+    for e in &pack.manifest.effects {
+        match parse_effect(Arc::new(SourceFile::new(e.file.as_str(), e.file.as_str(), e.text.as_str()))) {
+            Ok(effect) => out.push(effect),
+            Err(d) => diags.extend(d),
+        }
+    }
+    if diags.is_empty() {
+        Ok(out)
+    } else {
+        Err(diags)
+    }
+}
+
+/// The frame `scene` renders at `output` size with `library`'s pack: its effects resolved,
+/// objects drawing by the compiler's rule.
+pub fn resolve_frame(scene: &Scene, library: &PipelineLibrary, output: [u32; 2]) -> Result<Frame, RenderError> {
+    let effects = pack_effects(library.pack()).map_err(RenderError::Diagnostics)?;
+    let has_shadow_light = scene.lights.iter().any(|l| l.casts_shadow);
+    let info = |name: &str| library.material(name).map(material_info);
+    let draws = |material_pass: &str, view: View| {
+        (view != View::ShadowLight || has_shadow_light)
+            && scene.objects.iter().any(|o| scene_pass::draws_in(library, o, material_pass, view))
+    };
+    let mut sized = scene.clone();
+    sized.resolution = output;
+    frame::resolve(&sized, &effects, &info, &draws).map_err(RenderError::Diagnostics)
+}
+
+/// A pass's parameter overrides at `time`: constants, and the effect's parameters it names.
+fn pass_params(frame: &Frame, pass: usize, time: f32) -> Vec<(String, ParamOverride)> {
+    let fp = &frame.passes[pass];
+    let effect = &frame.effects[fp.effect];
+    let values = effect.values_at(time);
+    fp.pass
+        .params
+        .iter()
+        .filter_map(|(name, value, _)| {
+            let v = match value {
+                PassParam::Const(v) => v.clone(),
+                PassParam::Param(p) => {
+                    let i = effect.effect.params.iter().position(|x| x.name == *p)?;
+                    values[i].clone()
+                }
+            };
+            Some((name.clone(), ParamOverride::Scalars(v)))
+        })
+        .collect()
+}
+
 impl<'a> Renderer<'a> {
     pub(super) fn new(
         device: &'a Device,
@@ -112,16 +173,43 @@ impl<'a> Renderer<'a> {
         let mut library = PipelineLibrary::new(Arc::clone(&pack), cache);
 
         // Permutations first: a scene the pack cannot draw fails before anything is loaded.
-        let shadow_light = scene.lights.iter().filter(|l| l.casts_shadow).count();
-        if shadow_light > 1 {
+        let shadow_lights = scene.lights.iter().filter(|l| l.casts_shadow).count();
+        if shadow_lights > 1 {
             return Err(RenderError::Scene(format!(
-                "{shadow_light} lights cast shadows; the renderer has one shadow map (one light)"
+                "{shadow_lights} lights cast shadows; the renderer has one shadow map (one light)"
             )));
         }
-        let shadows = scene.effects.shadows && shadow_light == 1;
-        let objects = lighting::resolve_objects(&library, scene, shadows)?;
-        let any_caster = objects.iter().any(|o| o.shadow.is_some());
-        let any_transparent = objects.iter().any(|o| o.color.0 == ScenePass::Transparent);
+        for object in &scene.objects {
+            scene_pass::object_material(&library, object)?;
+        }
+        let frame = resolve_frame(scene, &library, [width, height])?;
+        // Which permutation each object binds in each running scene pass.
+        let mut scene_keys: HashMap<(usize, usize), downpour_dsl::PermutationKey> = HashMap::new();
+        for &p in &frame.order {
+            if let PassKind::Scene { material_pass, view } = &frame.passes[p].pass.kind {
+                for (i, object) in scene.objects.iter().enumerate() {
+                    if scene_pass::draws_in(&library, object, material_pass, *view) {
+                        scene_keys.insert((p, i), scene_pass::object_permutation(&library, object, material_pass)?);
+                    }
+                }
+            }
+        }
+        // Fullscreen materials, each axis at its first value.
+        let mut pass_keys: HashMap<usize, downpour_dsl::PermutationKey> = HashMap::new();
+        for &p in &frame.order {
+            let fp = &frame.passes[p];
+            if let PassKind::Fullscreen { material } = &fp.pass.kind {
+                let missing = || RenderError::MissingPostMaterial { material: material.clone(), pass: fp.name.clone() };
+                let entry = library.material(material).filter(|m| m.domain == "fullscreen").ok_or_else(missing)?;
+                let axes: Vec<(String, String)> = entry
+                    .axes
+                    .iter()
+                    .map(|a| (a.name.clone(), a.values.first().cloned().unwrap_or_default()))
+                    .collect();
+                let key = scene_pass::select_permutation(&library, entry, "post", &axes).ok_or_else(missing)?;
+                pass_keys.insert(p, key);
+            }
+        }
 
         // The ripple plan before anything is created: an unstable [water] is the author's to fix.
         let rate = if scene.rate > 0.0 { scene.rate } else { 24.0 };
@@ -133,28 +221,41 @@ impl<'a> Renderer<'a> {
             })?;
         }
 
+        // The graph: the live resource versions as targets, the running passes in frame order.
         let mut builder = GraphBuilder::new(extent);
         if options.keep_unused {
             builder.keep_unused();
         }
-        let lit = lighting::declare(&mut builder, any_caster, any_transparent, options.keep_unused);
-        let mut posts = post::declare(&mut builder, lit.hdr, scene, options.keep_unused);
-        builder.output(posts.display, Access::TransferRead);
-        // Passes the graph culls (unused ones kept for their targets) bind no pipeline.
-        let kept = builder.kept_passes()?;
-        posts.passes.retain(|p| kept.contains(&p.pass));
-        let mut post_keys = Vec::new();
-        for p in &posts.passes {
-            let material = library.material(p.material).filter(|m| m.domain == "fullscreen").ok_or_else(|| {
-                RenderError::MissingPostMaterial { material: p.material.to_owned(), pass: p.name.clone() }
-            })?;
-            let axes: Vec<(String, String)> =
-                material.axes.iter().map(|a| (a.name.clone(), a.values.first().cloned().unwrap_or_default())).collect();
-            let key = lighting::select_permutation(&library, material, "post", &axes).ok_or_else(|| {
-                RenderError::MissingPostMaterial { material: p.material.to_owned(), pass: p.name.clone() }
-            })?;
-            post_keys.push(key);
+        let mut targets: Vec<Option<TargetId>> = Vec::with_capacity(frame.resources.len());
+        for (i, r) in frame.resources.iter().enumerate() {
+            targets.push((frame.live(i) || options.keep_unused).then(|| {
+                let size = match r.decl.size {
+                    downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
+                    downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
+                    downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
+                };
+                builder.target(TargetDesc::new(r.name.clone(), target_format(r.decl.format), size))
+            }));
         }
+        let target = |r: usize| targets[r].ok_or_else(|| RenderError::Scene(format!("resource {r} was not declared")));
+        let mut graph_pass: HashMap<usize, PassId> = HashMap::new();
+        for &p in &frame.order {
+            let fp = &frame.passes[p];
+            let mut decl = PassDecl::new(fp.name.clone());
+            for r in fp.reads.iter().filter_map(|r| r.resource) {
+                decl = decl.sample(target(r)?);
+            }
+            for &(r, clear) in &fp.writes {
+                decl = if frame.resources[r].decl.format.is_depth() {
+                    decl.depth(target(r)?, clear.map(|c| c[0]))
+                } else {
+                    decl.color(target(r)?, clear)
+                };
+            }
+            graph_pass.insert(p, builder.pass(decl));
+        }
+        let display = target(frame.output)?;
+        builder.output(display, Access::TransferRead);
         let graph = builder.build(device)?;
 
         let before = device.memory_usage().total();
@@ -178,12 +279,19 @@ impl<'a> Renderer<'a> {
             .as_ref()
             .map(|w| (device.memory_usage().total().saturating_sub(before), w.simulation().image_names()));
 
-        // Meshes, once per file.
+        // Meshes of the objects that draw, once per file.
+        let drawn: Vec<usize> = {
+            let mut d: Vec<usize> = scene_keys.keys().map(|(_, o)| *o).collect();
+            d.sort_unstable();
+            d.dedup();
+            d
+        };
         let mut meshes: Vec<GpuMesh> = Vec::new();
         let mut mesh_index: HashMap<PathBuf, usize> = HashMap::new();
-        let mut object_mesh = Vec::new();
-        for o in &objects {
-            let object = &scene.objects[o.object];
+        let mut object_mesh: HashMap<usize, usize> = HashMap::new();
+        let mut models: HashMap<usize, Mat4> = HashMap::new();
+        for &o in &drawn {
+            let object = &scene.objects[o];
             let path = resolve_path(&scene.root, &object.mesh);
             let index = match mesh_index.get(&path) {
                 Some(&i) => i,
@@ -194,31 +302,25 @@ impl<'a> Renderer<'a> {
                     meshes.len() - 1
                 }
             };
-            object_mesh.push(index);
+            object_mesh.insert(o, index);
+            models.insert(o, Mat4::model(object.position, object.rotation, object.scale));
         }
-        let models: Vec<Mat4> = objects
-            .iter()
-            .map(|o| {
-                let ob = &scene.objects[o.object];
-                Mat4::model(ob.position, ob.rotation, ob.scale)
-            })
-            .collect();
         let mut lo = Vec3::new(f32::MAX, f32::MAX, f32::MAX);
         let mut hi = Vec3::new(f32::MIN, f32::MIN, f32::MIN);
-        for (i, model) in models.iter().enumerate() {
-            let (a, b) = meshes[object_mesh[i]].bounds;
+        for &o in &drawn {
+            let (a, b) = meshes[object_mesh[&o]].bounds;
             for corner in 0..8 {
                 let p = Vec3::new(
                     if corner & 1 == 0 { a.0[0] } else { b.0[0] },
                     if corner & 2 == 0 { a.0[1] } else { b.0[1] },
                     if corner & 4 == 0 { a.0[2] } else { b.0[2] },
                 );
-                let w = model.transform_point(p);
+                let w = models[&o].transform_point(p);
                 lo = lo.min(w);
                 hi = hi.max(w);
             }
         }
-        if objects.is_empty() {
+        if drawn.is_empty() {
             (lo, hi) = (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.0, 1.0));
         }
 
@@ -238,36 +340,30 @@ impl<'a> Renderer<'a> {
             &scene_gpu::rotation_pixels(ROTATION_TEXTURE_SIZE),
             TextureEncoding::Linear,
         )?;
+        // The fallback of a depth map a disabled pass would have written: the far plane.
         let no_shadow = scene_gpu::unshadowed_map(device, SHADOW_FORMAT)?;
         let ubo = |name: &str, size: u32| Buffer::new(device, name, BufferDesc::upload(u64::from(size)));
         let camera_globals = ubo("frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         let shadow_globals = ubo("shadow frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
 
-        // Pipelines, buffers and textures of every draw, then their descriptor sets.
         let mut textures = TextureCache::default();
         let mut search = vec![scene.root.clone()];
         search.extend(options.texture_dirs.iter().cloned());
-        struct Planned {
-            pass: ScenePass,
-            desc: PipelineDesc,
-            object: usize,
-            textures: HashMap<String, usize>,
-        }
-        let mut planned = Vec::new();
+        let black = textures.load(device, "black", TextureEncoding::Linear, &search)?;
+        let white = textures.load(device, "white", TextureEncoding::Linear, &search)?;
         let mut buffers: Vec<Buffer> = Vec::new();
-        // (param block buffer, draw data buffer) per object
-        let mut object_buffers = Vec::new();
-        for (i, o) in objects.iter().enumerate() {
-            let object = &scene.objects[o.object];
-            let mut passes = vec![(o.color.0, o.color.1)];
-            if let Some(key) = o.shadow {
-                passes.push((ScenePass::Shadow, key));
-            }
-            let color_entry = library
-                .permutation(o.color.1)
+
+        // Per object that draws: its parameter block and draw data, shared by its passes.
+        let mut object_buffers: HashMap<usize, (usize, usize)> = HashMap::new();
+        for &o in &drawn {
+            let object = &scene.objects[o];
+            // The parameter block is the material's: any of the object's permutations has it.
+            let Some(key) = frame.order.iter().find_map(|&p| scene_keys.get(&(p, o)).copied()) else { continue };
+            let entry = library
+                .permutation(key)
                 .cloned()
-                .ok_or_else(|| RenderError::Scene(format!("permutation {} vanished from the pack", o.color.1)))?;
-            let block = &library.reflection(color_entry.layout).params;
+                .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
+            let block = &library.reflection(entry.layout).params;
             let params =
                 frame_data::param_block(block, &object.params).map_err(|(param, reason)| RenderError::Object {
                     object: object.name.clone(),
@@ -277,184 +373,232 @@ impl<'a> Renderer<'a> {
             let mut param_buffer = ubo(&format!("{} params", object.name), params.len() as u32)?;
             param_buffer.write(0, &params)?;
             let mut draw_buffer = ubo(&format!("{} draw data", object.name), downpour_dsl::layout::DRAW_DATA_SIZE)?;
-            draw_buffer.write(0, &frame_data::draw_data(&models[i], object.lightning_mix))?;
-            object_buffers.push((buffers.len(), buffers.len() + 1));
+            draw_buffer.write(0, &frame_data::draw_data(&models[&o], object.lightning_mix))?;
+            object_buffers.insert(o, (buffers.len(), buffers.len() + 1));
             buffers.push(param_buffer);
             buffers.push(draw_buffer);
-            for (pass, key) in passes {
-                let entry = library
-                    .permutation(key)
-                    .cloned()
-                    .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
-                let desc = PipelineDesc { key, targets: library.default_targets(&entry)? };
-                library.pipeline(device, desc)?;
-                let reflection = library.reflection(entry.layout).clone();
-                let mut bound = HashMap::new();
-                for b in reflection.bindings.iter().filter(|b| b.kind == BindingKind::CombinedImageSampler) {
-                    let (name, encoding) = match (b.set, b.name.as_str()) {
-                        (1, name) => {
-                            let given = object.params.iter().find(|(p, _)| p == name).map(|(_, v)| v);
-                            let texture = match given {
-                                Some(ParamOverride::Texture(t)) => t.clone(),
-                                Some(ParamOverride::Scalars(_)) => {
-                                    return Err(RenderError::Object {
-                                        object: object.name.clone(),
-                                        span: object.span.clone(),
-                                        reason: format!("parameter `{name}` is a texture, the scene gives numbers"),
-                                    })
-                                }
-                                None => b.default.clone().unwrap_or_else(|| "black".to_owned()),
-                            };
-                            (texture, texture_encoding(name))
-                        }
-                        (2, "lightmap") => (
-                            object.lightmap.as_ref().map_or("black".to_owned(), |p| {
-                                resolve_path(&scene.root, p).to_string_lossy().into_owned()
-                            }),
-                            TextureEncoding::Rgbs,
-                        ),
-                        (2, "lightning_lightmap") => (
-                            object.lightning_lightmap.as_ref().map_or("black".to_owned(), |p| {
-                                resolve_path(&scene.root, p).to_string_lossy().into_owned()
-                            }),
-                            TextureEncoding::Linear,
-                        ),
-                        _ => continue,
-                    };
-                    let index = textures.load(device, &name, encoding, &search)?;
-                    bound.insert(b.name.clone(), index);
-                }
-                planned.push(Planned { pass, desc, object: i, textures: bound });
-            }
-        }
-        let mut post_buffers = Vec::new();
-        for (p, key) in posts.passes.iter().zip(&post_keys) {
-            let entry = library
-                .permutation(*key)
-                .cloned()
-                .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
-            library.pipeline(device, PipelineDesc { key: *key, targets: library.default_targets(&entry)? })?;
-            let block = &library.reflection(entry.layout).params;
-            let params = frame_data::param_block(block, &p.params).map_err(|(param, reason)| {
-                RenderError::Scene(format!("post pass `{}`: parameter `{param}` {reason}", p.name))
-            })?;
-            let mut buffer = ubo(&format!("{} params", p.name), params.len() as u32)?;
-            buffer.write(0, &params)?;
-            post_buffers.push(buffers.len());
-            buffers.push(buffer);
         }
 
-        let no_reflection = textures.load(device, "black", TextureEncoding::Linear, &search)?;
-        let set_count = (planned.len() + posts.passes.len()) as u32 * 3 + 4;
-        let mut pool = DescriptorPool::new(device, set_count, set_count * 8)?;
-        let shadow_map = match lit.shadow_map {
-            Some(t) => Some(graph.require(t)?),
-            None => None,
+        // Pipelines and textures of every draw.
+        struct Planned {
+            pass: usize,
+            desc: PipelineDesc,
+            object: Option<usize>,
+            textures: HashMap<String, usize>,
+            params_at: usize,
+        }
+        let attachments = |p: usize| {
+            let mut color = None;
+            let mut depth = None;
+            for &(r, _) in &frame.passes[p].writes {
+                let f = frame.resources[r].decl.format;
+                if f.is_depth() {
+                    depth = Some(target_format(f));
+                } else {
+                    color.get_or_insert(target_format(f));
+                }
+            }
+            (color, depth)
         };
-        let mut scene_draws: HashMap<ScenePass, Vec<Draw>> = HashMap::new();
+        let mut planned: Vec<Planned> = Vec::new();
+        let mut param_updates = Vec::new();
+        for &p in &frame.order {
+            let fp = &frame.passes[p];
+            let (color, depth) = attachments(p);
+            match &fp.pass.kind {
+                PassKind::Scene { material_pass, .. } => {
+                    let mut objects: Vec<usize> = scene_keys.keys().filter(|(q, _)| *q == p).map(|(_, o)| *o).collect();
+                    objects.sort_unstable();
+                    for o in objects {
+                        let object = &scene.objects[o];
+                        let key = scene_keys[&(p, o)];
+                        let entry = library
+                            .permutation(key)
+                            .cloned()
+                            .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
+                        let material = scene_pass::object_material(&library, object)?.clone();
+                        let desc = PipelineDesc {
+                            key,
+                            targets: PassTargets::with_formats(material_pass, &material, color, depth)?,
+                        };
+                        library.pipeline(device, desc)?;
+                        let reflection = library.reflection(entry.layout).clone();
+                        let mut bound = HashMap::new();
+                        for b in reflection.bindings.iter().filter(|b| b.kind == BindingKind::CombinedImageSampler) {
+                            let (name, encoding) = match (b.set, b.name.as_str()) {
+                                (1, name) => {
+                                    let given = object.params.iter().find(|(p, _)| p == name).map(|(_, v)| v);
+                                    let texture = match given {
+                                        Some(ParamOverride::Texture(t)) => t.clone(),
+                                        Some(ParamOverride::Scalars(_)) => {
+                                            return Err(RenderError::Object {
+                                                object: object.name.clone(),
+                                                span: object.span.clone(),
+                                                reason: format!(
+                                                    "parameter `{name}` is a texture, the scene gives numbers"
+                                                ),
+                                            })
+                                        }
+                                        None => b.default.clone().unwrap_or_else(|| "black".to_owned()),
+                                    };
+                                    (texture, texture_encoding(name))
+                                }
+                                (2, "lightmap") => (
+                                    object.lightmap.as_ref().map_or("black".to_owned(), |p| {
+                                        resolve_path(&scene.root, p).to_string_lossy().into_owned()
+                                    }),
+                                    TextureEncoding::Rgbs,
+                                ),
+                                (2, "lightning_lightmap") => (
+                                    object.lightning_lightmap.as_ref().map_or("black".to_owned(), |p| {
+                                        resolve_path(&scene.root, p).to_string_lossy().into_owned()
+                                    }),
+                                    TextureEncoding::Linear,
+                                ),
+                                _ => continue,
+                            };
+                            let index = textures.load(device, &name, encoding, &search)?;
+                            bound.insert(b.name.clone(), index);
+                        }
+                        planned.push(Planned { pass: p, desc, object: Some(o), textures: bound, params_at: 0 });
+                    }
+                }
+                PassKind::Fullscreen { .. } => {
+                    let key = pass_keys[&p];
+                    let entry = library
+                        .permutation(key)
+                        .cloned()
+                        .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
+                    let material = library
+                        .material(&entry.material)
+                        .cloned()
+                        .ok_or_else(|| RenderError::Scene(format!("material of {key} vanished")))?;
+                    let color = color.ok_or_else(|| RenderError::Scene(format!("`{}` writes no colour", fp.name)))?;
+                    let desc =
+                        PipelineDesc { key, targets: PassTargets::with_formats("post", &material, Some(color), None)? };
+                    library.pipeline(device, desc)?;
+                    let reflection = library.reflection(entry.layout).clone();
+                    let params = frame_data::param_block(&reflection.params, &pass_params(&frame, p, 0.0)).map_err(
+                        |(param, reason)| {
+                            RenderError::Scene(format!("pass `{}`: parameter `{param}` {reason}", fp.name))
+                        },
+                    )?;
+                    let mut buffer = ubo(&format!("{} params", fp.name), params.len() as u32)?;
+                    buffer.write(0, &params)?;
+                    if frame.effects[fp.effect].keys.iter().any(|k| !k.is_empty()) {
+                        param_updates.push(ParamUpdate { buffer: buffers.len(), pass: p, layout: entry.layout });
+                    }
+                    // Texture parameters no input feeds are bound to their defaults.
+                    let mut bound = HashMap::new();
+                    for b in
+                        reflection.bindings.iter().filter(|b| b.set == 1 && b.kind == BindingKind::CombinedImageSampler)
+                    {
+                        if !fp.reads.iter().any(|r| r.binding == b.name) {
+                            let name = b.default.as_deref().unwrap_or("black");
+                            bound.insert(
+                                b.name.clone(),
+                                textures.load(device, name, texture_encoding(&b.name), &search)?,
+                            );
+                        }
+                    }
+                    planned.push(Planned { pass: p, desc, object: None, textures: bound, params_at: buffers.len() });
+                    buffers.push(buffer);
+                }
+                kind => {
+                    return Err(RenderError::Scene(format!(
+                        "pass `{}` is a {} pass, which this renderer does not run yet",
+                        fp.name,
+                        kind.name()
+                    )))
+                }
+            }
+        }
+
+        // Descriptor sets.
+        let set_count = planned.len() as u32 * 3 + 4;
+        let mut pool = DescriptorPool::new(device, set_count, set_count * 8)?;
         let ripple_map = water.as_ref().map(PuddleWater::normal_map);
-        for p in &planned {
-            let object = &scene.objects[objects[p.object].object];
-            let pipeline = library.get(&p.desc).ok_or_else(|| RenderError::Scene("pipeline missing".to_owned()))?;
+        let image_of = |r: Option<usize>| -> Option<&Image> { r.and_then(|r| targets[r]).and_then(|t| graph.image(t)) };
+        let mut work: HashMap<PassId, Vec<Draw>> = HashMap::new();
+        for pl in &planned {
+            let fp = &frame.passes[pl.pass];
+            let owner = pl.object.map_or(fp.name.clone(), |o| scene.objects[o].name.clone());
+            let pipeline = library.get(&pl.desc).ok_or_else(|| RenderError::Scene("pipeline missing".to_owned()))?;
             let entry = library
-                .permutation(p.desc.key)
+                .permutation(pl.desc.key)
                 .cloned()
-                .ok_or_else(|| RenderError::Scene(format!("permutation {} vanished from the pack", p.desc.key)))?;
+                .ok_or_else(|| RenderError::Scene(format!("permutation {} vanished from the pack", pl.desc.key)))?;
             let reflection = library.reflection(entry.layout).clone();
-            let (params_at, draw_at) = object_buffers[p.object];
+            let from_light = matches!(fp.pass.kind, PassKind::Scene { view: View::ShadowLight, .. });
+            let globals = if from_light { &shadow_globals } else { &camera_globals };
+            // What a pass read feeds a binding: the target's current version, or its fallback.
+            let read = |b: &BindingDesc| -> Option<Bound> {
+                let r = fp.reads.iter().find(|r| r.binding == b.name)?;
+                Some(match (image_of(r.resource), b.kind) {
+                    (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
+                    (Some(image), _) => Bound::Texture(image, &samplers.target),
+                    (None, BindingKind::ShadowSampler) => Bound::Texture(&no_shadow, &samplers.shadow),
+                    (None, _) => {
+                        let t = if r.fallback == Fallback::White { white } else { black };
+                        Bound::Texture(textures.image(t), &samplers.target)
+                    }
+                })
+            };
             let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
+                if let Some(bound) = read(b) {
+                    if b.kind == BindingKind::ShadowSampler
+                        && fp.reads.iter().any(|r| {
+                            r.binding == b.name && r.format != TargetFormat::D16 && r.format != TargetFormat::D32f
+                        })
+                    {
+                        return Err(RenderError::Scene(format!(
+                            "pass `{}` feeds `{}`, a depth-compare binding, with a colour target",
+                            fp.name, b.name
+                        )));
+                    }
+                    return Ok(bound);
+                }
                 // The puddles sample the one ripple simulation, whatever the default says.
                 if let (1, BindingKind::CombinedImageSampler, "ripple_normals", Some(map)) =
                     (b.set, b.kind, b.name.as_str(), ripple_map)
                 {
                     return Ok(Bound::Texture(map, &samplers.material));
                 }
+                let params_at = pl.object.map_or(pl.params_at, |o| object_buffers[&o].0);
                 Ok::<_, RenderError>(match (b.set, b.kind, b.name.as_str()) {
-                    (0, BindingKind::UniformBuffer, _) => {
-                        Bound::Uniform(if p.pass == ScenePass::Shadow { &shadow_globals } else { &camera_globals })
-                    }
-                    // The shadow pass must not sample the map it renders into.
-                    (0, BindingKind::ShadowSampler, _) => Bound::Texture(
-                        match (p.pass, shadow_map) {
-                            (ScenePass::Shadow, _) | (_, None) => &no_shadow,
-                            (_, Some(map)) => map,
-                        },
-                        &samplers.shadow,
-                    ),
+                    (0, BindingKind::UniformBuffer, _) => Bound::Uniform(globals),
+                    // A shadow map no pass read feeds: nothing is shadowed.
+                    (0, BindingKind::ShadowSampler, _) => Bound::Texture(&no_shadow, &samplers.shadow),
                     (0, _, "shadow_rotation") => Bound::Texture(&rotation, &samplers.rotation),
-                    // No reflection pass yet: puddles reflect black.
-                    (0, _, "reflection_buffer") => Bound::Texture(textures.image(no_reflection), &samplers.target),
+                    (0, BindingKind::CombinedImageSampler, _) => {
+                        Bound::Texture(textures.image(black), &samplers.target)
+                    }
                     (1, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[params_at]),
-                    (2, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[draw_at]),
-                    (2, BindingKind::CombinedImageSampler, "lightmap") => match p.textures.get("lightmap") {
+                    (2, BindingKind::UniformBuffer, _) => match pl.object {
+                        Some(o) => Bound::Uniform(&buffers[object_buffers[&o].1]),
+                        None => return Err(unsupported(&owner, b)),
+                    },
+                    (2, BindingKind::CombinedImageSampler, "lightmap") => match pl.textures.get("lightmap") {
                         Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
-                        None => return Err(unsupported(object.name.as_str(), b)),
+                        None => return Err(unsupported(&owner, b)),
                     },
-                    (_, BindingKind::CombinedImageSampler, name) => match p.textures.get(name) {
+                    (_, BindingKind::CombinedImageSampler, name) => match pl.textures.get(name) {
                         Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
-                        None => return Err(unsupported(object.name.as_str(), b)),
+                        None => return Err(unsupported(&owner, b)),
                     },
-                    _ => return Err(unsupported(object.name.as_str(), b)),
+                    _ => return Err(unsupported(&owner, b)),
                 })
             })?;
-            let mesh = object_mesh[p.object];
-            scene_draws.entry(p.pass).or_default().push(Draw {
-                pipeline: p.desc,
-                sets,
-                mesh: Some(mesh),
-                vertex_count: meshes[mesh].vertex_count,
-            });
-        }
-        // A post material's texture that no target feeds is bound to its default.
-        let mut post_defaults = HashMap::new();
-        for (p, key) in posts.passes.iter().zip(&post_keys) {
-            let layout = library.permutation(*key).map(|e| e.layout).unwrap_or_default();
-            for b in &library.reflection(layout).bindings {
-                let fed = p.inputs.iter().any(|(name, _)| *name == b.name);
-                if b.set == 1 && b.kind == BindingKind::CombinedImageSampler && !fed {
-                    let name = b.default.as_deref().unwrap_or("black");
-                    let t = textures.load(device, name, texture_encoding(&b.name), &search)?;
-                    post_defaults.insert((p.pass, b.name.clone()), t);
+            let draw = match pl.object {
+                Some(o) => {
+                    let mesh = object_mesh[&o];
+                    Draw { pipeline: pl.desc, sets, mesh: Some(mesh), vertex_count: meshes[mesh].vertex_count }
                 }
-            }
-        }
-        let mut post_draws = Vec::new();
-        for ((p, key), &params_at) in posts.passes.iter().zip(&post_keys).zip(&post_buffers) {
-            let entry = library
-                .permutation(*key)
-                .cloned()
-                .ok_or_else(|| RenderError::Scene(format!("permutation {key} vanished from the pack")))?;
-            let desc = PipelineDesc { key: *key, targets: library.default_targets(&entry)? };
-            let pipeline = library.get(&desc).ok_or_else(|| RenderError::Scene("pipeline missing".to_owned()))?;
-            let reflection = library.reflection(entry.layout).clone();
-            let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
-                Ok::<_, RenderError>(match (b.set, b.kind) {
-                    (0, BindingKind::UniformBuffer) => Bound::Uniform(&camera_globals),
-                    (1, BindingKind::UniformBuffer) => Bound::Uniform(&buffers[params_at]),
-                    (1, BindingKind::CombinedImageSampler) => match p.inputs.iter().find(|(name, _)| *name == b.name) {
-                        Some((_, target)) => Bound::Texture(graph.require(*target)?, &samplers.target),
-                        None => match post_defaults.get(&(p.pass, b.name.clone())) {
-                            Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
-                            None => return Err(unsupported(&p.name, b)),
-                        },
-                    },
-                    _ => return Err(unsupported(&p.name, b)),
-                })
-            })?;
-            post_draws.push(Draw { pipeline: desc, sets, mesh: None, vertex_count: 3 });
+                None => Draw { pipeline: pl.desc, sets, mesh: None, vertex_count: 3 },
+            };
+            work.entry(graph_pass[&pl.pass]).or_default().push(draw);
         }
 
-        let mut work = HashMap::new();
-        if let Some(pass) = lit.shadow {
-            work.insert(pass, PassWork::Scene(ScenePass::Shadow));
-        }
-        work.insert(lit.main, PassWork::Scene(ScenePass::Main));
-        if let Some(pass) = lit.transparent {
-            work.insert(pass, PassWork::Scene(ScenePass::Transparent));
-        }
-        for (i, p) in posts.passes.iter().enumerate() {
-            work.insert(p.pass, PassWork::Post(i));
-        }
         // Timestamps are optional: a device without them renders without timings.
         let timer = GpuTimer::new(device, graph.order().len().max(1)).ok();
         let readback = Buffer::new(
@@ -466,28 +610,40 @@ impl<'a> Renderer<'a> {
             device,
             scene,
             library,
+            frame,
             graph,
             extent,
             meshes,
-            models,
             bounds: (lo, hi),
             camera_globals,
             shadow_globals,
             work,
-            scene_draws,
-            post_draws,
+            param_updates,
+            buffers,
             timer,
             readback,
-            display: posts.display,
+            display,
             water,
             water_memory,
             _textures: textures,
-            _buffers: buffers,
             _fixed: vec![rotation, no_shadow],
             _unused_water: unused_water,
             _samplers: samplers,
             _pool: pool,
         })
+    }
+
+    /// Rewrites the parameter blocks of keyframed fullscreen passes for `time`.
+    pub(super) fn update_params(&mut self, time: f32) -> Result<(), RenderError> {
+        for u in &self.param_updates {
+            let overrides = pass_params(&self.frame, u.pass, time);
+            let block = &self.library.reflection(u.layout).params;
+            let bytes = frame_data::param_block(block, &overrides).map_err(|(param, reason)| {
+                RenderError::Scene(format!("pass `{}`: parameter `{param}` {reason}", self.frame.passes[u.pass].name))
+            })?;
+            self.buffers[u.buffer].write(0, &bytes)?;
+        }
+        Ok(())
     }
 }
 

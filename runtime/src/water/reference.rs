@@ -1,7 +1,7 @@
 //! The f64 CPU reference of the ripple lattice, and analytic standing waves.
 //!
 //! [`ReferenceLattice`] runs the same stencils, boundaries, first iterates and `dt = 0` rules as
-//! `materials/water_ripples.toml` line for line, in double precision, so a GPU run can be held
+//! `materials/water/water_ripples.toml` line for line, in double precision, so a GPU run can be held
 //! against it with an f32 tolerance. [`StandingWave`] is the exact solution the integrators
 //! approximate: on a clamped lattice of `n` cells per side (the rim cells at indices -1 and `n`
 //! held at 0), `z = cos(ωt) sin(kx (i + 1)) sin(ky (j + 1))` with `kx = π mx / (n + 1)`. With

@@ -1,5 +1,5 @@
 //! Raindrops for the ripple lattice: stochastic drops, uploaded as the texels the seeding kernel
-//! (`materials/water_seed.toml`) reads.
+//! (`materials/water/water_seed.toml`) reads.
 //!
 //! The chapter renders raindrops as points into a seeding texture, their colour proportional to
 //! their mass, and splats each with a damped sine. Here the host draws the drops (a seeded

@@ -1,6 +1,6 @@
 //! Stability of the ripple integrators, checked before anything runs.
 //!
-//! Von Neumann analysis of each integrator of `materials/water_ripples.toml` on the 5-point
+//! Von Neumann analysis of each integrator of `materials/water/water_ripples.toml` on the 5-point
 //! lattice: a Fourier mode of the lattice is an eigenvector of the Laplacian with eigenvalue
 //! `-mu`, `mu = 4 sin²(θx/2) + 4 sin²(θy/2)` in `[0, 8)`, and one substep maps its
 //! (height, dt·velocity) pair by a 2×2 *amplification matrix* that depends on `mu`,

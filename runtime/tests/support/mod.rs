@@ -36,7 +36,7 @@ pub fn library_pack(dir: &Path) -> Pack {
 use std::sync::Arc;
 
 use downpour_dsl::scene::{
-    Camera, CameraKey, Effects, Fog, Light, LightKind, Lightning, LightningKey, Scene, SceneObject, ToneMap,
+    Camera, CameraKey, EffectUse, Fog, Light, LightKind, Lightning, LightningKey, Scene, SceneObject, SceneValue,
 };
 use downpour_dsl::SourceFile;
 
@@ -130,19 +130,26 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
             ],
             opacity_bias: 0.5,
         },
-        fog: Fog { color: [0.25, 0.27, 0.3], start: 3.0, end: 25.0, max: 0.8, glow: 0.5 },
-        tonemap: ToneMap { spline_x: [0.0, 0.25, 1.0, 16.0], spline_y: [0.0, 0.3, 0.75, 1.0], exposure: 1.0 },
-        effects: Effects {
-            shadows: true,
-            fog: true,
-            glow: true,
-            tonemap: true,
-            reflections: false,
-            rain: false,
-            ripples: false,
-        },
+        fog: Fog { enabled: true, color: [0.25, 0.27, 0.3], start: 3.0, end: 25.0, max: 0.8, glow: 0.5 },
+        effects: vec![
+            effect("street", &[("shadows", SceneValue::Bool(true))]),
+            effect("glow", &[]),
+            effect("tonemap", &[]),
+        ],
+        library: Vec::new(),
+        memory_budget: 256 << 20,
         water: None,
         ambient: [0.08, 0.09, 0.11],
         lightmap_range: 16.0,
+    }
+}
+
+/// The library effect `name` turned on with parameter overrides, as a scene's `[effects.NAME]`.
+pub fn effect(name: &str, params: &[(&str, SceneValue)]) -> EffectUse {
+    EffectUse {
+        name: name.into(),
+        span: 0..0,
+        params: params.iter().map(|(p, v)| (p.to_string(), v.clone(), 0..0)).collect(),
+        keys: Vec::new(),
     }
 }

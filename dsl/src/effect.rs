@@ -1,0 +1,387 @@
+//! The typed form of an effect file (`materials/<family>/<name>.effect.toml`), after parsing
+//! and validation: what an effect adds to a frame, as data.
+//!
+//! An effect declares its artist parameters (typed, ranged, documented; a scene overrides and
+//! keyframes them), the render targets and storage buffers it owns, and its passes, each of
+//! one generic [`PassKind`] the runtime provides: `scene` (the objects' permutations of one
+//! material pass from one view), `fullscreen` (one material over its inputs), `compute` (one
+//! kernel dispatched over a size) and `copy`. Passes name the resources they read and write;
+//! [`crate::frame`] turns the effects a scene enables into one ordered, culled frame graph.
+//! Nothing here knows about Vulkan: formats and sizes are described, not created.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use crate::diagnostic::SourceFile;
+
+/// When in the frame an effect's passes are declared, before the data orders them: a pass
+/// that loads a target another effect writes (the glow adding onto the HDR scene) sees the
+/// writes of every earlier stage. Within a stage, the scene's order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum EffectStage {
+    /// GPU simulations whose results the scene samples (ripples, particles, droplets).
+    Simulation,
+    /// Passes that draw scene objects: shadow maps, reflections, the main HDR pass.
+    Scene,
+    /// Post-processing on the HDR scene (glow, composite rain, custom effects).
+    Post,
+    /// Into the display format: tone mapping and what follows it (vignette, grain).
+    Display,
+}
+
+impl EffectStage {
+    pub const ALL: [EffectStage; 4] = [Self::Simulation, Self::Scene, Self::Post, Self::Display];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Simulation => "simulation",
+            Self::Scene => "scene",
+            Self::Post => "post",
+            Self::Display => "display",
+        }
+    }
+}
+
+/// The type of an artist parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EffectParamType {
+    Float,
+    Int,
+    Bool,
+    Vec2,
+    Vec3,
+    Vec4,
+    /// Linear RGB, three numbers.
+    Color,
+}
+
+impl EffectParamType {
+    pub const ALL: [EffectParamType; 7] =
+        [Self::Float, Self::Int, Self::Bool, Self::Vec2, Self::Vec3, Self::Vec4, Self::Color];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Float => "float",
+            Self::Int => "int",
+            Self::Bool => "bool",
+            Self::Vec2 => "vec2",
+            Self::Vec3 => "vec3",
+            Self::Vec4 => "vec4",
+            Self::Color => "color",
+        }
+    }
+
+    /// How many numbers a value holds.
+    pub fn components(self) -> usize {
+        match self {
+            Self::Float | Self::Int | Self::Bool => 1,
+            Self::Vec2 => 2,
+            Self::Vec3 | Self::Color => 3,
+            Self::Vec4 => 4,
+        }
+    }
+
+    /// Whether keyframes can interpolate it (an int or a bool steps instead).
+    pub fn interpolates(self) -> bool {
+        !matches!(self, Self::Int | Self::Bool)
+    }
+}
+
+/// An artist parameter of an effect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffectParam {
+    pub name: String,
+    pub ty: EffectParamType,
+    /// `ty.components()` numbers (a bool is 0 or 1).
+    pub default: Vec<f64>,
+    /// Inclusive bounds of every component.
+    pub range: Option<(f64, f64)>,
+    pub doc: Option<String>,
+    pub span: Range<usize>,
+}
+
+/// The pixel format of a render target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TargetFormat {
+    /// 10-10-10-2 unsigned normalised: the chapter's HDR target (radiance / range, glow in alpha).
+    Rgb10a2,
+    Rgba8,
+    /// 8-bit sRGB: the display.
+    Rgba8Srgb,
+    Rgba16f,
+    R32f,
+    Rg32f,
+    Rgba32f,
+    /// 16-bit depth: the shadow map.
+    D16,
+    D32f,
+}
+
+impl TargetFormat {
+    pub const ALL: [TargetFormat; 9] = [
+        Self::Rgb10a2,
+        Self::Rgba8,
+        Self::Rgba8Srgb,
+        Self::Rgba16f,
+        Self::R32f,
+        Self::Rg32f,
+        Self::Rgba32f,
+        Self::D16,
+        Self::D32f,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rgb10a2 => "rgb10a2",
+            Self::Rgba8 => "rgba8",
+            Self::Rgba8Srgb => "rgba8_srgb",
+            Self::Rgba16f => "rgba16f",
+            Self::R32f => "r32f",
+            Self::Rg32f => "rg32f",
+            Self::Rgba32f => "rgba32f",
+            Self::D16 => "d16",
+            Self::D32f => "d32f",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name() == s)
+    }
+
+    pub fn bytes_per_texel(self) -> u64 {
+        match self {
+            Self::D16 => 2,
+            Self::Rgb10a2 | Self::Rgba8 | Self::Rgba8Srgb | Self::R32f | Self::D32f => 4,
+            Self::Rgba16f | Self::Rg32f => 8,
+            Self::Rgba32f => 16,
+        }
+    }
+
+    pub fn is_depth(self) -> bool {
+        matches!(self, Self::D16 | Self::D32f)
+    }
+}
+
+/// The size of a render target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TargetSize {
+    /// The frame's output size.
+    Output,
+    /// The output size divided by this in each dimension (at least one texel).
+    Divided(u32),
+    Fixed(u32, u32),
+}
+
+impl TargetSize {
+    pub fn extent(self, output: [u32; 2]) -> [u32; 2] {
+        match self {
+            Self::Output => output,
+            Self::Divided(d) => [(output[0] / d.max(1)).max(1), (output[1] / d.max(1)).max(1)],
+            Self::Fixed(w, h) => [w, h],
+        }
+    }
+
+    pub fn describe(self) -> String {
+        match self {
+            Self::Output => "output".to_owned(),
+            Self::Divided(2) => "half".to_owned(),
+            Self::Divided(4) => "quarter".to_owned(),
+            Self::Divided(d) => format!("output / {d}"),
+            Self::Fixed(w, h) => format!("{w}x{h}"),
+        }
+    }
+}
+
+/// What a pass that samples a target gets when the pass writing it does not run (its effect
+/// parameter turns it off): black, or white (for a depth map: the far plane, so nothing is
+/// shadowed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Fallback {
+    Black,
+    White,
+}
+
+/// A render target an effect owns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetDecl {
+    pub name: String,
+    pub format: TargetFormat,
+    pub size: TargetSize,
+    pub mips: u32,
+    /// Array layers; a cube map has six.
+    pub layers: u32,
+    pub cube: bool,
+    /// Kept across frames (its first use in a frame loads it instead of discarding it).
+    pub persistent: bool,
+    /// Keeps last frame's contents readable as `<name>.previous` (ping-pong across frames).
+    pub history: bool,
+    /// The frame's result: read back (and written as PNG) after the last pass.
+    pub output: bool,
+    pub fallback: Fallback,
+    pub span: Range<usize>,
+}
+
+impl TargetDecl {
+    /// Device bytes at output size `output`, every mip and layer.
+    pub fn bytes(&self, output: [u32; 2]) -> u64 {
+        let [w, h] = self.size.extent(output);
+        let mut total = 0;
+        let (mut w, mut h) = (u64::from(w), u64::from(h));
+        for _ in 0..self.mips {
+            total += w * h * self.format.bytes_per_texel();
+            w = (w / 2).max(1);
+            h = (h / 2).max(1);
+        }
+        let copies = if self.history { 2 } else { 1 };
+        total * u64::from(self.layers) * copies
+    }
+}
+
+/// How many elements a storage buffer holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Count {
+    Fixed(u64),
+    /// An `int` parameter of the effect.
+    Param(String),
+}
+
+/// A storage buffer an effect owns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BufferDecl {
+    pub name: String,
+    /// A struct of the include library.
+    pub element: String,
+    pub count: Count,
+    pub persistent: bool,
+    pub history: bool,
+    pub span: Range<usize>,
+}
+
+/// The view a `scene` pass draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum View {
+    /// The scene's camera path.
+    Camera,
+    /// The scene's one shadow-casting light (a spot light's frustum, or an orthographic box
+    /// around the scene for a directional light).
+    ShadowLight,
+}
+
+impl View {
+    pub const ALL: [View; 2] = [View::Camera, View::ShadowLight];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Camera => "camera",
+            Self::ShadowLight => "shadow_light",
+        }
+    }
+}
+
+/// A dispatch size or draw count: a number, or an `int` parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Size {
+    Fixed(u32),
+    Param(String),
+    /// The size of a target, in texels.
+    Resource(String),
+}
+
+/// The generic kinds of pass the runtime provides.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PassKind {
+    /// Draws every scene object that takes part in `material_pass` with its permutation there.
+    Scene { material_pass: String, view: View },
+    /// One fullscreen material into one colour target.
+    Fullscreen { material: String },
+    /// One compute material, dispatched over `threads` invocations (x, y).
+    Compute { material: String, threads: [Size; 2] },
+    /// A copy of one target into another of the same format and size.
+    Copy,
+}
+
+impl PassKind {
+    pub const NAMES: [&'static str; 4] = ["scene", "fullscreen", "compute", "copy"];
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Scene { .. } => "scene",
+            Self::Fullscreen { .. } => "fullscreen",
+            Self::Compute { .. } => "compute",
+            Self::Copy => "copy",
+        }
+    }
+
+    pub fn material(&self) -> Option<&str> {
+        match self {
+            Self::Fullscreen { material } | Self::Compute { material, .. } => Some(material),
+            _ => None,
+        }
+    }
+}
+
+/// A material parameter a pass sets: a constant, or an artist parameter of the effect.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PassParam {
+    Const(Vec<f64>),
+    Param(String),
+}
+
+/// One resource a pass reads or writes, with the span of its name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResourceUse {
+    pub resource: String,
+    /// For reads: the material binding it feeds (the resource's own name unless `inputs` maps
+    /// it). For writes: unused.
+    pub binding: String,
+    /// For writes: the value the target is cleared to first (depth uses the first number);
+    /// `None` loads what is there.
+    pub clear: Option<[f32; 4]>,
+    pub span: Range<usize>,
+}
+
+/// A pass of an effect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffectPass {
+    pub name: String,
+    pub kind: PassKind,
+    /// A `bool` parameter of the effect; the pass runs only while it is true.
+    pub when: Option<String>,
+    pub reads: Vec<ResourceUse>,
+    pub writes: Vec<ResourceUse>,
+    pub params: Vec<(String, PassParam, Range<usize>)>,
+    pub span: Range<usize>,
+}
+
+/// A parsed, validated effect file.
+#[derive(Debug, Clone)]
+pub struct Effect {
+    pub name: String,
+    pub file: Arc<SourceFile>,
+    pub description: Option<String>,
+    pub stage: EffectStage,
+    /// Named checks the runtime runs before the first frame (`wave_equation`).
+    pub checks: Vec<String>,
+    pub params: Vec<EffectParam>,
+    pub targets: Vec<TargetDecl>,
+    pub buffers: Vec<BufferDecl>,
+    pub passes: Vec<EffectPass>,
+}
+
+impl Effect {
+    pub fn param(&self, name: &str) -> Option<&EffectParam> {
+        self.params.iter().find(|p| p.name == name)
+    }
+
+    pub fn target(&self, name: &str) -> Option<&TargetDecl> {
+        self.targets.iter().find(|t| t.name == name)
+    }
+
+    /// Every material a pass of this effect binds.
+    pub fn materials(&self) -> impl Iterator<Item = &str> {
+        self.passes.iter().filter_map(|p| p.kind.material())
+    }
+}
+
+/// The named checks the runtime knows.
+pub const KNOWN_CHECKS: &[&str] = &["wave_equation"];
