@@ -25,7 +25,7 @@ fn water_scene(dir: &Path, water: &str) -> String {
     }
     let text = fs::read_to_string(plane.join("scene.toml")).expect("read test_plane");
     let text = text.replace("puddles = false", "puddles = true");
-    let text = format!("{text}ripples = true\n\n[water]\n{water}\n");
+    let text = format!("{text}[effects.water]\n\n[water]\n{water}\n");
     let path = dir.join("scene.toml");
     fs::write(&path, text).expect("write scene");
     path.to_string_lossy().into_owned()

@@ -563,10 +563,18 @@ impl Cx {
             Some(p) if types.contains(&p.ty) => true,
             Some(p) => {
                 let wanted: Vec<&str> = types.iter().map(|t| t.name()).collect();
+                let fitting: Vec<&str> =
+                    effect.params.iter().filter(|p| types.contains(&p.ty)).map(|p| p.name.as_str()).collect();
+                let hint = if fitting.is_empty() {
+                    format!("declare a {} parameter under [params] for it", wanted.join(" or "))
+                } else {
+                    format!("the effect's {} parameters: {}", wanted.join(" or "), fitting.join(", "))
+                };
                 self.error(
                     span,
-                    format!("{what} names parameter `{name}`, a {}; it needs {}", p.ty.name(), wanted.join(" or ")),
-                );
+                    format!("{what} names parameter `{name}`, a {}; it needs a {}", p.ty.name(), wanted.join(" or ")),
+                )
+                .hint = Some(hint);
                 false
             }
             None if self.invalid_params.iter().any(|n| n == name) => false,
@@ -748,10 +756,11 @@ impl Cx {
         }
         if let Some(v) = get("clear") {
             if let Some(t) = self.table(v, "passes.clear") {
-                for (res, value) in t.iter() {
-                    let res = res.get_ref().to_string();
+                for (res_key, value) in t.iter() {
+                    let res = res_key.get_ref().to_string();
                     let Some(w) = writes.iter_mut().find(|w| w.resource == res) else {
-                        self.error(value.span(), format!("pass `{name}` clears `{res}`, which it does not write"));
+                        self.error(res_key.span(), format!("pass `{name}` clears `{res}`, which it does not write"))
+                            .hint = Some(format!("list `{res}` in the pass's `writes`, or remove it from `clear`"));
                         continue;
                     };
                     match numbers_of(value).as_deref() {

@@ -683,11 +683,15 @@ fn check_material(
             )
             .with_hint("put the material beside the effect file, or fix the name"),
         ),
-        Some(m) if m.domain != wanted => diags.push(Diagnostic::at(
-            &effect.file,
-            span,
-            format!("pass `{}` is a {} pass, but `{name}` is a {} material", pass.name, pass.kind.name(), m.domain),
-        )),
+        Some(m) if m.domain != wanted => diags.push(
+            Diagnostic::at(
+                &effect.file,
+                span,
+                format!("pass `{}` is a {} pass, but `{name}` is a {} material", pass.name, pass.kind.name(), m.domain),
+            )
+            .with_label(format!("not a {wanted} material"))
+            .with_hint(format!("a {} pass runs a material of domain \"{wanted}\"", pass.kind.name())),
+        ),
         Some(_) => {}
     }
 }
@@ -723,7 +727,7 @@ fn check_budget(scene: &Scene, frame: &Frame) -> Result<(), Diagnostics> {
         &e.file,
         r.decl.span.clone(),
         format!(
-            "the frame needs {} of render targets, over the scene's budget of {}; the largest is `{}` of effect `{}` ({})",
+            "the frame needs {} of render targets, over the scene's budget of {}; the largest is `{}` of effect `{}`, {}",
             bytes_and_mib(total),
             bytes_and_mib(frame.budget),
             r.name,

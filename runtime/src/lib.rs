@@ -23,6 +23,7 @@ pub mod passes;
 pub mod render;
 pub mod scene_gpu;
 pub mod shaders;
+pub mod sweep;
 pub mod vulkan;
 pub mod water;
 

@@ -7,7 +7,7 @@ mod support;
 
 use std::sync::Arc;
 
-use downpour_runtime::shaders::{PassTargets, PipelineDesc, PipelineLibrary, DISPLAY_FORMAT, HDR_FORMAT};
+use downpour_runtime::shaders::{PassTargets, PipelineDesc, PipelineLibrary, HDR_FORMAT};
 use downpour_runtime::vulkan::{CacheOrigin, PipelineCache};
 
 #[test]
@@ -25,8 +25,8 @@ fn every_permutation_of_the_library_creates_a_pipeline() {
         let targets = library.default_targets(entry).expect("targets");
         if entry.pass == "post" {
             let PassTargets::Graphics { color, .. } = targets else { panic!("post is graphics") };
-            let expected = if entry.material == "tonemap" { DISPLAY_FORMAT } else { HDR_FORMAT };
-            assert_eq!(color, Some(expected), "{}", entry.material);
+            // Post permutations default to the HDR target; a frame pass names its own format.
+            assert_eq!(color, Some(HDR_FORMAT), "{}", entry.material);
         }
         library
             .pipeline(&device, PipelineDesc { key: entry.key, targets })

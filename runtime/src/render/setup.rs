@@ -237,6 +237,20 @@ impl<'a> Renderer<'a> {
                 builder.target(TargetDesc::new(r.name.clone(), target_format(r.decl.format), size))
             }));
         }
+        if options.keep_unused {
+            // As if every effect of the pack were on: their other targets are created too.
+            let effects = pack_effects(&pack).map_err(RenderError::Diagnostics)?;
+            for t in effects.iter().flat_map(|e| &e.targets) {
+                if !frame.resources.iter().any(|r| r.decl.name == t.name) {
+                    let size = match t.size {
+                        downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
+                        downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
+                        downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
+                    };
+                    builder.target(TargetDesc::new(format!("{} (unused)", t.name), target_format(t.format), size));
+                }
+            }
+        }
         let target = |r: usize| targets[r].ok_or_else(|| RenderError::Scene(format!("resource {r} was not declared")));
         let mut graph_pass: HashMap<usize, PassId> = HashMap::new();
         for &p in &frame.order {
