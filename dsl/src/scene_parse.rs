@@ -951,7 +951,7 @@ impl Cx {
                     use_.params.push((k.get_ref().to_string(), sv, k.span().start..v.span().end));
                 }
             }
-            self.check_sorted(use_.keys.iter().map(|(k, s)| (k.time, s.clone())), &format!("effects.{name}.keys"));
+            self.check_sorted(use_.keys.iter().map(|(k, s)| (k.time, s.clone())), &format!("effects.{name}.key"));
             out.push(EffectUse {
                 name: use_.name,
                 span: use_.span,
