@@ -357,7 +357,7 @@ mod tests {
         // 0 shadow, 1 hdr, 2 glow a, 3 glow b, 4 ldr
         let passes = vec![
             PassDecl::new("unused").color(t[3], Some([0.0; 4])),
-            PassDecl::new("tonemap").sample(t[1]).sample(t[2]).color(t[4], Some([0.0; 4])),
+            PassDecl::new("resolve").sample(t[1]).sample(t[2]).color(t[4], Some([0.0; 4])),
             PassDecl::new("shadow").depth(t[0], Some(1.0)),
             PassDecl::new("main").sample(t[0]).color(t[1], Some([0.0; 4])),
             PassDecl::new("blur0").sample(t[1]).color(t[2], Some([0.0; 4])),
@@ -370,13 +370,13 @@ mod tests {
     #[test]
     fn passes_feeding_the_output_run_in_declaration_order_and_unused_ones_are_culled() {
         let (mut passes, t) = graph();
-        // The tone map, declared before the passes it reads, would read last frame's targets:
+        // The resolve pass, declared before the passes it reads, would read last frame's targets:
         // in frame order it comes after them.
-        let tonemap = passes.remove(1);
-        passes.push(tonemap);
+        let resolve = passes.remove(1);
+        passes.push(resolve);
         let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
         let names: Vec<&str> = plan.order.iter().map(|p| passes[p.0].name.as_str()).collect();
-        assert_eq!(names, ["shadow", "main", "blur0", "blur1", "blur2", "tonemap"]);
+        assert_eq!(names, ["shadow", "main", "blur0", "blur1", "blur2", "resolve"]);
         assert!(plan.usage[2].contains(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::COLOR_ATTACHMENT));
         assert!(plan.usage[4].contains(vk::ImageUsageFlags::TRANSFER_SRC));
     }
@@ -385,10 +385,10 @@ mod tests {
     fn a_pass_whose_result_is_overwritten_before_it_is_read_is_culled() {
         let (passes, t) = graph();
         // blur1's output (glow b) is never read before the frame ends: only glow a feeds the
-        // tone map, and the tone map is declared before the blur chain runs.
+        // tone map, and the resolve pass is declared before the blur chain runs.
         let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
         let names: Vec<&str> = plan.order.iter().map(|p| passes[p.0].name.as_str()).collect();
-        assert_eq!(names, ["tonemap"]);
+        assert_eq!(names, ["resolve"]);
     }
 
     #[test]

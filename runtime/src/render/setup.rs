@@ -133,6 +133,15 @@ pub fn resolve_frame(scene: &Scene, library: &PipelineLibrary, output: [u32; 2])
     frame::resolve(&sized, &effects, &info, &draws).map_err(RenderError::Diagnostics)
 }
 
+/// The graph's size of an effect file's target size.
+fn graph_size(size: downpour_dsl::effect::TargetSize) -> TargetSize {
+    match size {
+        downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
+        downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
+        downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
+    }
+}
+
 /// A pass's parameter overrides at `time`: constants, and the effect's parameters it names.
 fn pass_params(frame: &Frame, pass: usize, time: f32) -> Vec<(String, ParamOverride)> {
     let fp = &frame.passes[pass];
@@ -229,12 +238,7 @@ impl<'a> Renderer<'a> {
         let mut targets: Vec<Option<TargetId>> = Vec::with_capacity(frame.resources.len());
         for (i, r) in frame.resources.iter().enumerate() {
             targets.push((frame.live(i) || options.keep_unused).then(|| {
-                let size = match r.decl.size {
-                    downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
-                    downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
-                    downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
-                };
-                builder.target(TargetDesc::new(r.name.clone(), target_format(r.decl.format), size))
+                builder.target(TargetDesc::new(r.name.clone(), target_format(r.decl.format), graph_size(r.decl.size)))
             }));
         }
         if options.keep_unused {
@@ -242,12 +246,8 @@ impl<'a> Renderer<'a> {
             let effects = pack_effects(&pack).map_err(RenderError::Diagnostics)?;
             for t in effects.iter().flat_map(|e| &e.targets) {
                 if !frame.resources.iter().any(|r| r.decl.name == t.name) {
-                    let size = match t.size {
-                        downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
-                        downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
-                        downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
-                    };
-                    builder.target(TargetDesc::new(format!("{} (unused)", t.name), target_format(t.format), size));
+                    let name = format!("{} (unused)", t.name);
+                    builder.target(TargetDesc::new(name, target_format(t.format), graph_size(t.size)));
                 }
             }
         }
