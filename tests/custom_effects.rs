@@ -86,3 +86,90 @@ fn the_vignette_effect_darkens_the_corners_and_its_grain_follows_its_keyframes()
     assert!(grain0 > 1.0, "frame 0 shows grain: mean |difference| {grain0:.3} of 255");
     assert!(grain1 < 0.2 * grain0, "frame 1 has its grain keyed off: {grain1:.3} against {grain0:.3}");
 }
+
+fn build(scene: &Scene, name: &str) -> (Arc<Pack>, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let paths = LibraryPaths::in_repository(repo()).with_scene(scene);
+    let options = BuildOptions {
+        out: dir.path().join(format!("{name}.pack")),
+        cache: Some(repo().join("target/downpour-test-cache")),
+        jobs: 2,
+        pack_budget: 1000,
+        progress: &|_, _| {},
+    };
+    build_scene_pack(&paths, scene, &options).unwrap_or_else(|d| panic!("{d}"));
+    (Arc::new(Pack::read(&options.out).unwrap()), dir)
+}
+
+/// Where a world point lands in a `w`×`h` image from the scene's first camera key.
+fn project(scene: &Scene, p: [f64; 3], w: u32, h: u32) -> (f64, f64) {
+    let key = &scene.camera.keys[0];
+    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let norm = |a: [f64; 3]| {
+        let l = dot(a, a).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let forward = norm(sub(target, eye));
+    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
+    let up = cross(right, forward);
+    let d = sub(p, eye);
+    let (x, y, z) = (dot(d, right), dot(d, up), dot(d, forward));
+    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
+    let aspect = f64::from(w) / f64::from(h);
+    let ndc = (f * x / (z * aspect), f * y / z);
+    ((ndc.0 + 1.0) / 2.0 * f64::from(w), (1.0 - ndc.1) / 2.0 * f64::from(h))
+}
+
+#[test]
+fn the_sparks_effect_adds_moving_light_around_the_lamp_and_runs_the_same_twice() {
+    let scene = load_scene(&repo().join("book/examples/sparks/scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+    let (pack, _dir) = build(&scene, "sparks");
+    assert!(pack.manifest.effects.iter().any(|e| e.name == "sparks"), "the scene's effect is in its pack");
+    let (w, h) = (320, 180);
+    let render_frames = |scene: &Scene| {
+        let options = RenderOptions { keep_frames: true, size: Some([w, h]), ..RenderOptions::default() };
+        render(scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames
+    };
+    let with = render_frames(&scene);
+    let again = render_frames(&scene);
+    let mut plain = scene.clone();
+    plain.effects.retain(|e| e.name != "sparks");
+    let without = render_frames(&plain);
+
+    // Deterministic: a fixed step and counter-based random numbers give the same bytes.
+    for (a, b) in with.iter().zip(&again) {
+        assert!(a.pixels == b.pixels, "two runs of the sparks differ");
+    }
+
+    // The light the sparks add, and where it is.
+    let (cx, cy) = project(&scene, [0.9, 3.8, 0.0], w, h);
+    let last = with.len() - 1;
+    let (mut near, mut far, mut changed_far) = (0.0, 0.0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let i = ((y * w + x) * 4) as usize;
+            let added: f64 =
+                (0..3).map(|c| f64::from(with[last].pixels[i + c]) - f64::from(without[last].pixels[i + c])).sum();
+            let r = ((f64::from(x) - cx).powi(2) + (f64::from(y) - cy).powi(2)).sqrt();
+            if r < 0.25 * f64::from(h) {
+                near += added.max(0.0);
+            } else {
+                far += added.abs();
+                changed_far += usize::from(added.abs() > 3.0);
+            }
+        }
+    }
+    assert!(near > 2000.0, "the sparks add light around the lamp head at ({cx:.0}, {cy:.0}): {near:.0}");
+    assert!(far < 0.05 * near, "light away from the lamp: {far:.0} against {near:.0} near it");
+    assert!(changed_far < 20, "{changed_far} pixels changed away from the lamp");
+
+    // The simulation moves them: consecutive frames differ near the lamp, and the plain scene
+    // is still.
+    let moved = |a: &Rgba8Image, b: &Rgba8Image| a.pixels.iter().zip(&b.pixels).filter(|(x, y)| x != y).count();
+    assert!(moved(&with[last - 1], &with[last]) > 20, "the sparks move from frame to frame");
+    assert_eq!(moved(&without[last - 1], &without[last]), 0, "nothing else moves");
+}

@@ -227,7 +227,16 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
     let effects = load_effects(&effect_files(paths)?);
     let library = load_files(includes, &files);
     match (library, effects) {
-        (Ok(mut library), Ok(effects)) => {
+        (Ok(mut library), Ok(mut effects)) => {
+            let layouts = library.includes.struct_layouts();
+            let known: Vec<&str> = layouts.keys().map(String::as_str).collect();
+            let mut diags = Diagnostics::default();
+            for e in &mut effects {
+                diags.extend(e.link_elements(&|name| layouts.get(name).map(|l| l.stride()), &known));
+            }
+            if !diags.is_empty() {
+                return Err(diags);
+            }
             library.effects = effects;
             Ok(library)
         }
@@ -569,7 +578,12 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             effects: lib
                 .effects
                 .iter()
-                .map(|e| EffectSource { name: e.name.clone(), file: e.file.name.clone(), text: e.file.text.clone() })
+                .map(|e| EffectSource {
+                    name: e.name.clone(),
+                    file: e.file.name.clone(),
+                    text: e.file.text.clone(),
+                    strides: e.buffers.iter().map(|b| (b.element.clone(), b.stride)).collect(),
+                })
                 .collect(),
             stats,
         },

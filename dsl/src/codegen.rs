@@ -170,6 +170,7 @@ pub fn generate_stage(
     if !uses.is_empty() {
         s.push('\n');
     }
+    write_buffer_params(&mut s, material, perm.pass);
 
     // 7. The author's code.
     if let Some(b) = block {
@@ -234,6 +235,8 @@ fn write_bindings(s: &mut String, material: &Material, pass: Pass) {
                 let _ = writeln!(s, "}} params;");
             }
             (2, BindingKind::UniformBuffer) => s.push_str(DRAW_DATA),
+            // Declared after the includes, which define the element struct.
+            (1, BindingKind::StorageBuffer) => {}
             (_, BindingKind::StorageBuffer) => {
                 let _ = writeln!(
                     s,
@@ -259,6 +262,23 @@ fn write_bindings(s: &mut String, material: &Material, pass: Pass) {
         s.push_str("layout(push_constant) uniform Dispatch {\n    uvec4 size;  // xy lattice size, z step index, w substep\n    vec4 args;   // per-dispatch arguments (dt, ...)\n} dispatch;\n");
     }
     s.push('\n');
+}
+
+/// Storage buffer parameters: a runtime-sized array of the element struct an include defines.
+fn write_buffer_params(s: &mut String, material: &Material, pass: Pass) {
+    let reflection = reflect(material, pass);
+    let mut any = false;
+    for b in reflection.bindings.iter().filter(|b| b.set == 1 && b.kind == BindingKind::StorageBuffer) {
+        let _ = writeln!(
+            s,
+            "layout(set = 1, binding = {}, std430) buffer {}_buffer {{ {} {}[]; }};",
+            b.binding, b.name, b.dimension, b.name
+        );
+        any = true;
+    }
+    if any {
+        s.push('\n');
+    }
 }
 
 /// Frame globals: one std140 block shared by every pass of a frame.

@@ -254,7 +254,27 @@ pub struct BufferDecl {
     pub count: Count,
     pub persistent: bool,
     pub history: bool,
+    /// Bytes from one element to the next (std430), set by [`Effect::link_elements`] from the
+    /// include library's struct; 0 before.
+    pub stride: u64,
+    pub element_span: Range<usize>,
     pub span: Range<usize>,
+}
+
+impl BufferDecl {
+    /// The number of elements with the effect's parameter `values`.
+    pub fn elements(&self, effect: &Effect, values: &[Vec<f64>]) -> u64 {
+        match &self.count {
+            Count::Fixed(n) => *n,
+            Count::Param(p) => effect
+                .params
+                .iter()
+                .position(|x| x.name == *p)
+                .and_then(|i| values.get(i))
+                .and_then(|v| v.first())
+                .map_or(0, |v| v.max(0.0) as u64),
+        }
+    }
 }
 
 /// The view a `scene` pass draws from.
@@ -296,25 +316,31 @@ pub enum PassKind {
     Fullscreen { material: String },
     /// One compute material, dispatched over `threads` invocations (x, y).
     Compute { material: String, threads: [Size; 2] },
+    /// Six vertices per element of `buffer` (a camera-facing quad each), drawn with a
+    /// particle material's `transparent` pass.
+    Particles { material: String, buffer: String },
     /// A copy of one target into another of the same format and size.
     Copy,
 }
 
 impl PassKind {
-    pub const NAMES: [&'static str; 4] = ["scene", "fullscreen", "compute", "copy"];
+    pub const NAMES: [&'static str; 5] = ["scene", "fullscreen", "compute", "particles", "copy"];
 
     pub fn name(&self) -> &'static str {
         match self {
             Self::Scene { .. } => "scene",
             Self::Fullscreen { .. } => "fullscreen",
             Self::Compute { .. } => "compute",
+            Self::Particles { .. } => "particles",
             Self::Copy => "copy",
         }
     }
 
     pub fn material(&self) -> Option<&str> {
         match self {
-            Self::Fullscreen { material } | Self::Compute { material, .. } => Some(material),
+            Self::Fullscreen { material } | Self::Compute { material, .. } | Self::Particles { material, .. } => {
+                Some(material)
+            }
             _ => None,
         }
     }
@@ -375,6 +401,40 @@ impl Effect {
 
     pub fn target(&self, name: &str) -> Option<&TargetDecl> {
         self.targets.iter().find(|t| t.name == name)
+    }
+
+    pub fn buffer(&self, name: &str) -> Option<&BufferDecl> {
+        self.buffers.iter().find(|b| b.name == name)
+    }
+
+    /// Sets each buffer's stride from its element struct (`stride_of` gives a struct's std430
+    /// stride); an element that is no struct is an error at its name.
+    pub fn link_elements(&mut self, stride_of: &dyn Fn(&str) -> Option<u64>, known: &[&str]) -> crate::Diagnostics {
+        let mut diags = crate::Diagnostics::default();
+        for b in &mut self.buffers {
+            match stride_of(&b.element) {
+                Some(stride) if stride > 0 => b.stride = stride,
+                _ => {
+                    let hint = match crate::parse::closest(&b.element, known) {
+                        Some(best) => {
+                            format!("did you mean `{best}`? the include library's structs: {}", known.join(", "))
+                        }
+                        None if known.is_empty() => "the include library declares no struct".to_owned(),
+                        None => format!("the include library's structs: {}", known.join(", ")),
+                    };
+                    diags.push(
+                        crate::Diagnostic::at(
+                            &self.file,
+                            b.element_span.clone(),
+                            format!("buffer `{}`: `{}` is not a struct of the include library", b.name, b.element),
+                        )
+                        .with_label("no such struct")
+                        .with_hint(hint),
+                    );
+                }
+            }
+        }
+        diags
     }
 
     /// Every material a pass of this effect binds.

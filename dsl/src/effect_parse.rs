@@ -37,13 +37,14 @@ pub const EFFECT_SUFFIX: &str = ".effect.toml";
 /// The material passes a `scene` pass can draw.
 pub const SCENE_MATERIAL_PASSES: [&str; 4] = ["main", "depth", "transparent", "reflection"];
 
-const PASS_KEYS: [&str; 12] = [
+const PASS_KEYS: [&str; 13] = [
     "name",
     "kind",
     "material",
     "material_pass",
     "view",
     "threads",
+    "buffer",
     "when",
     "reads",
     "writes",
@@ -509,12 +510,16 @@ impl Cx {
     fn buffer(&mut self, name: String, table: &DeTable, span: Range<usize>) -> Option<BufferDecl> {
         let what = format!("buffers.{name}");
         let (mut element, mut count) = (None, None);
+        let mut element_span = span.clone();
         let (mut persistent, mut history) = (false, false);
         for (key, value) in table.iter() {
             let k = key.get_ref().as_ref();
             let field = format!("{what}.{k}");
             match k {
-                "element" => element = self.string(value, &field),
+                "element" => {
+                    element = self.string(value, &field);
+                    element_span = value.span();
+                }
                 "count" => {
                     count = match value.get_ref() {
                         DeValue::String(s) => Some(Count::Param(s.to_string())),
@@ -535,7 +540,9 @@ impl Cx {
             }
         }
         match (element, count) {
-            (Some(element), Some(count)) => Some(BufferDecl { name, element, count, persistent, history, span }),
+            (Some(element), Some(count)) => {
+                Some(BufferDecl { name, element, count, persistent, history, stride: 0, element_span, span })
+            }
             (None, _) => {
                 self.error(span, format!("buffer `{name}` has no `element`")).hint =
                     Some("name the struct of the include library each element is".into());
@@ -572,7 +579,11 @@ impl Cx {
                 };
                 self.error(
                     span,
-                    format!("{what} names parameter `{name}`, a {}; it needs a {}", p.ty.name(), wanted.join(" or ")),
+                    format!(
+                        "{what} names parameter `{name}`, {}; it needs {}",
+                        article(p.ty.name()),
+                        article(&wanted.join(" or "))
+                    ),
                 )
                 .hint = Some(hint);
                 false
@@ -694,6 +705,26 @@ impl Cx {
                     }
                 };
                 PassKind::Compute { material, threads }
+            }
+            "particles" => {
+                allowed.extend(["material", "buffer", "inputs", "clear"]);
+                let material = material(self)?;
+                let buffer = match get("buffer") {
+                    Some(v) => {
+                        let b = self.identifier(v, "passes.buffer")?;
+                        if effect.buffer(&b).is_none() && effect.target(&b).is_some() {
+                            self.error(v.span(), format!("`{b}` is a target; a particles pass draws a buffer"));
+                            return None;
+                        }
+                        b
+                    }
+                    None => {
+                        self.error(span.clone(), format!("particles pass `{name}` has no `buffer`")).hint =
+                            Some("name the storage buffer whose elements it draws, one quad each".into());
+                        return None;
+                    }
+                };
+                PassKind::Particles { material, buffer }
             }
             "copy" => PassKind::Copy,
             other => {
@@ -851,6 +882,12 @@ impl Cx {
             _ => Some([one(self, v)?, Size::Fixed(1)]),
         }
     }
+}
+
+/// `a float`, `an int`.
+fn article(noun: &str) -> String {
+    let vowel = noun.starts_with(['a', 'e', 'i', 'o', 'u']);
+    format!("{} {noun}", if vowel { "an" } else { "a" })
 }
 
 /// A TOML value as `ty`'s numbers, if it has that shape.

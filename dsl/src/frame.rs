@@ -149,14 +149,68 @@ impl ResolvedEffect {
     }
 }
 
-/// One version of a declared target.
+/// What an effect declares a resource as.
+#[derive(Debug, Clone)]
+pub enum ResourceDecl {
+    Target(TargetDecl),
+    Buffer(BufferDecl),
+}
+
+impl ResourceDecl {
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Target(t) => &t.name,
+            Self::Buffer(b) => &b.name,
+        }
+    }
+
+    pub fn span(&self) -> Range<usize> {
+        match self {
+            Self::Target(t) => t.span.clone(),
+            Self::Buffer(b) => b.span.clone(),
+        }
+    }
+
+    pub fn persistent(&self) -> bool {
+        match self {
+            Self::Target(t) => t.persistent,
+            Self::Buffer(b) => b.persistent,
+        }
+    }
+
+    pub fn target(&self) -> Option<&TargetDecl> {
+        match self {
+            Self::Target(t) => Some(t),
+            Self::Buffer(_) => None,
+        }
+    }
+
+    pub fn buffer(&self) -> Option<&BufferDecl> {
+        match self {
+            Self::Buffer(b) => Some(b),
+            Self::Target(_) => None,
+        }
+    }
+
+    /// A target's format, `None` for a buffer.
+    pub fn format(&self) -> Option<TargetFormat> {
+        self.target().map(|t| t.format)
+    }
+}
+
+/// One version of a declared target, or a storage buffer (buffers have one version: passes
+/// update them in place, in frame order).
 #[derive(Debug, Clone)]
 pub struct FrameResource {
     /// `hdr`, or `hdr#2` for the second version.
     pub name: String,
-    pub decl: TargetDecl,
+    pub decl: ResourceDecl,
     pub effect: usize,
     pub version: u32,
+    /// Device bytes at the frame's output size and the effect's parameters.
+    pub bytes: u64,
+    /// A buffer's elements (its largest count over the scene's keyframes); 0 for a target.
+    pub elements: u64,
 }
 
 /// Why a pass does not run.
@@ -187,7 +241,8 @@ pub struct FrameRead {
     pub binding: String,
     pub resource: Option<usize>,
     pub fallback: Fallback,
-    pub format: TargetFormat,
+    /// `None` for a buffer.
+    pub format: Option<TargetFormat>,
 }
 
 #[derive(Debug, Clone)]
@@ -230,7 +285,7 @@ impl Frame {
         let mut out: Vec<(String, u64)> = self.effects.iter().map(|e| (e.effect.name.clone(), 0)).collect();
         for (i, r) in self.resources.iter().enumerate() {
             if self.live(i) {
-                out[r.effect].1 += r.decl.bytes(self.output_size);
+                out[r.effect].1 += r.bytes;
             }
         }
         out
@@ -249,6 +304,7 @@ impl Frame {
                 PassKind::Scene { material_pass, view } => format!("scene {material_pass} from {}", view.name()),
                 PassKind::Fullscreen { material } => format!("fullscreen {material}"),
                 PassKind::Compute { material, .. } => format!("compute {material}"),
+                PassKind::Particles { material, buffer } => format!("particles {material} of {buffer}"),
                 PassKind::Copy => "copy".to_owned(),
             };
             let reads: Vec<String> = pass
@@ -288,18 +344,23 @@ impl Frame {
         let mut total = 0;
         for (i, r) in self.resources.iter().enumerate() {
             let live = self.live(i);
-            let bytes = r.decl.bytes(self.output_size);
+            let bytes = r.bytes;
             if live {
                 total += bytes;
             }
-            let [w, h] = r.decl.size.extent(self.output_size);
+            let (format, size) = match &r.decl {
+                ResourceDecl::Target(t) => {
+                    let [w, h] = t.size.extent(self.output_size);
+                    (t.format.name().to_owned(), format!("{w:>5}x{h:<5}"))
+                }
+                ResourceDecl::Buffer(b) => (format!("[{}]", b.element), format!("{:>11}", r.elements)),
+            };
             let _ = writeln!(
                 s,
-                "  {:<20} {:<11} {:>5}x{:<5} {:>10} bytes  {}{}",
+                "  {:<20} {:<11} {} {:>10} bytes  {}{}",
                 r.name,
-                r.decl.format.name(),
-                w,
-                h,
+                format,
+                size,
                 bytes,
                 self.effects[r.effect].effect.name,
                 if live { "" } else { "  (not created: no running pass uses it)" }
@@ -318,7 +379,8 @@ impl Frame {
         let mut s = String::from("digraph frame {\n  rankdir=LR;\n");
         for (i, r) in self.resources.iter().enumerate() {
             if self.live(i) {
-                let _ = writeln!(s, "  r{i} [label=\"{}\\n{}\" shape=ellipse];", r.name, r.decl.format.name());
+                let what = r.decl.format().map_or("buffer", TargetFormat::name);
+                let _ = writeln!(s, "  r{i} [label=\"{}\\n{}\" shape=ellipse];", r.name, what);
             }
         }
         for &p in &self.order {
@@ -412,9 +474,9 @@ pub fn resolve(
     resolved.sort_by_key(|(order, r)| (r.effect.stage, *order));
     let effects: Vec<ResolvedEffect> = resolved.into_iter().map(|(_, r)| r).collect();
 
-    // Declared targets, each declared once.
+    // Declared targets and buffers, each declared once.
     struct Declared {
-        decl: TargetDecl,
+        decl: ResourceDecl,
         effect: usize,
         current: Option<usize>,
         versions: u32,
@@ -423,15 +485,18 @@ pub fn resolve(
     }
     let mut declared: Vec<Declared> = Vec::new();
     for (ei, e) in effects.iter().enumerate() {
-        for t in &e.effect.targets {
-            if let Some(prev) = declared.iter().find(|d| d.decl.name == t.name) {
+        let targets = e.effect.targets.iter().cloned().map(ResourceDecl::Target);
+        let buffers = e.effect.buffers.iter().cloned().map(ResourceDecl::Buffer);
+        for t in targets.chain(buffers) {
+            if let Some(prev) = declared.iter().find(|d| d.decl.name() == t.name()) {
                 let other = &effects[prev.effect].effect;
-                let (line, _) = other.file.line_col(prev.decl.span.start);
+                let (line, _) = other.file.line_col(prev.decl.span().start);
+                let what = if t.buffer().is_some() { "buffer" } else { "target" };
                 diags.push(
                     Diagnostic::at(
                         &e.effect.file,
-                        t.span.clone(),
-                        format!("target `{}` is also declared by effect `{}`", t.name, other.name),
+                        t.span(),
+                        format!("{what} `{}` is also declared by effect `{}`", t.name(), other.name),
                     )
                     .with_hint(format!(
                         "{}:{line} declares it first; a resource has one owner, other effects read or write it by name",
@@ -440,21 +505,43 @@ pub fn resolve(
                 );
                 continue;
             }
-            declared.push(Declared { decl: t.clone(), effect: ei, current: None, versions: 0, skipped_writer: false });
+            declared.push(Declared { decl: t, effect: ei, current: None, versions: 0, skipped_writer: false });
         }
     }
+    // A resource's bytes, and a buffer's elements: its largest count over the keyframes.
+    let sized = |d: &Declared| -> (u64, u64) {
+        match &d.decl {
+            ResourceDecl::Target(t) => (t.bytes(scene.resolution), 0),
+            ResourceDecl::Buffer(b) => {
+                let e = &effects[d.effect];
+                let mut n = b.elements(&e.effect, &e.values);
+                if let Count::Param(p) = &b.count {
+                    if let Some(i) = e.effect.params.iter().position(|x| x.name == *p) {
+                        for (_, v) in &e.keys[i] {
+                            n = n.max(v.first().map_or(0, |x| x.max(0.0) as u64));
+                        }
+                    }
+                }
+                (n.saturating_mul(b.stride), n)
+            }
+        }
+    };
     let mut resources: Vec<FrameResource> = Vec::new();
     let mut passes: Vec<FramePass> = Vec::new();
-    let declared_names: Vec<String> = declared.iter().map(|d| d.decl.name.clone()).collect();
+    let declared_names: Vec<String> = declared.iter().map(|d| d.decl.name().to_owned()).collect();
     let declared_refs: Vec<&str> = declared_names.iter().map(String::as_str).collect();
     let unknown = |e: &Effect, u: &ResourceUse| {
         let hint = match closest(&u.resource, &declared_refs) {
             Some(b) => format!("did you mean `{b}`?"),
             None => format!("the enabled effects declare: {}", declared_refs.join(", ")),
         };
-        Diagnostic::at(&e.file, u.span.clone(), format!("`{}` is not a target of any enabled effect", u.resource))
-            .with_label("no such resource")
-            .with_hint(hint)
+        Diagnostic::at(
+            &e.file,
+            u.span.clone(),
+            format!("`{}` is not a target or buffer of any enabled effect", u.resource),
+        )
+        .with_label("no such resource")
+        .with_hint(hint)
     };
     // Which pass writes each target at all (for "read before written" messages).
     let writers_of = |name: &str| -> Vec<String> {
@@ -470,17 +557,71 @@ pub fn resolve(
         for pass in &effect.passes {
             let runs = e.enabled(pass);
             let mut reads = Vec::new();
-            for r in &pass.reads {
-                let Some(d) = declared.iter().find(|d| d.decl.name == r.resource) else {
+            // A particles pass reads its buffer, bound as the particle domain's `Particles`.
+            let drawn = match &pass.kind {
+                PassKind::Particles { buffer, .. } => {
+                    let span = pass_value_span(effect, pass, "buffer");
+                    Some(ResourceUse { resource: buffer.clone(), binding: "Particles".to_owned(), clear: None, span })
+                }
+                _ => None,
+            };
+            for r in pass.reads.iter().chain(&drawn) {
+                let Some(di) = declared.iter().position(|d| d.decl.name() == r.resource) else {
                     diags.push(unknown(effect, r));
                     continue;
                 };
-                if d.current.is_none() && !d.decl.persistent && !d.skipped_writer {
+                // A buffer is one resource from its first use on; a persistent one holds last
+                // frame's contents until a pass rewrites it, and one whose writer is disabled
+                // holds zeros.
+                let d = &declared[di];
+                if d.current.is_none() && (d.decl.persistent() || d.skipped_writer) {
+                    if let ResourceDecl::Buffer(_) = d.decl {
+                        let (bytes, elements) = sized(&declared[di]);
+                        let d = &mut declared[di];
+                        d.versions = 1;
+                        resources.push(FrameResource {
+                            name: d.decl.name().to_owned(),
+                            decl: d.decl.clone(),
+                            effect: d.effect,
+                            version: 1,
+                            bytes,
+                            elements,
+                        });
+                        d.current = Some(resources.len() - 1);
+                    }
+                }
+                let d = &declared[di];
+                if let (PassKind::Particles { buffer, .. }, ResourceDecl::Target(_)) = (&pass.kind, &d.decl) {
+                    if *buffer == r.resource {
+                        diags.push(
+                            Diagnostic::at(
+                                &effect.file,
+                                r.span.clone(),
+                                format!("`{buffer}` is a target; a particles pass draws a buffer"),
+                            )
+                            .with_label("not a buffer"),
+                        );
+                        continue;
+                    }
+                }
+                if let (PassKind::Particles { .. }, ResourceDecl::Buffer(b)) = (&pass.kind, &d.decl) {
+                    if r.binding == "Particles" && b.stride != PARTICLE_STRIDE {
+                        diags.push(
+                            Diagnostic::at(&effect.file, r.span.clone(), format!(
+                                "pass `{}` draws `{}`, whose element `{}` is {} bytes; a particles pass draws elements of {PARTICLE_STRIDE} bytes",
+                                pass.name, b.name, b.element, b.stride
+                            ))
+                            .with_label("not a particle buffer")
+                            .with_hint("use the include library's `Particle` (module `particles`): position and size, then velocity and life"),
+                        );
+                    }
+                }
+                if d.current.is_none() && !d.decl.persistent() && !d.skipped_writer {
                     let writers = writers_of(&r.resource);
                     let d2 = if writers.is_empty() {
                         Diagnostic::at(&effect.file, r.span.clone(), format!("pass `{}` reads `{}`, which no pass writes", pass.name, r.resource))
                             .with_label("never written")
-                            .with_hint("add a pass that writes it, enable the effect that does, or mark the target `persistent` to read last frame's")
+                            .with_hint("add a pass that writes it, enable the effect that does, or mark it `persistent` to read last frame's")
                     } else {
                         Diagnostic::at(&effect.file, r.span.clone(), format!(
                             "pass `{}` reads `{}` before it is written (by {}): the passes form a cycle",
@@ -497,41 +638,58 @@ pub fn resolve(
                 reads.push(FrameRead {
                     binding: r.binding.clone(),
                     resource: d.current,
-                    fallback: d.decl.fallback,
-                    format: d.decl.format,
+                    fallback: d.decl.target().map_or(Fallback::Black, |t| t.fallback),
+                    format: d.decl.format(),
                 });
             }
             let mut writes = Vec::new();
             for w in &pass.writes {
-                let Some(di) = declared.iter().position(|d| d.decl.name == w.resource) else {
+                let Some(di) = declared.iter().position(|d| d.decl.name() == w.resource) else {
                     diags.push(unknown(effect, w));
                     continue;
                 };
-                let format = declared[di].decl.format;
-                if let Some(m) = format_problem(&pass.kind, format) {
+                let problem = match &declared[di].decl {
+                    ResourceDecl::Target(t) => format_problem(&pass.kind, t.format)
+                        .map(|m| (t.format.name(), m, "format does not suit the pass")),
+                    ResourceDecl::Buffer(_) => (!matches!(pass.kind, PassKind::Compute { .. })).then_some((
+                        "a buffer",
+                        "only compute passes write buffers",
+                        "not written by this kind of pass",
+                    )),
+                };
+                if let Some((what, m, label)) = problem {
                     diags.push(
                         Diagnostic::at(
                             &effect.file,
                             w.span.clone(),
-                            format!("pass `{}` writes `{}` ({}): {m}", pass.name, w.resource, format.name()),
+                            format!("pass `{}` writes `{}` ({what}): {m}", pass.name, w.resource),
                         )
-                        .with_label("format does not suit the pass"),
+                        .with_label(label),
                     );
                 }
-                let d = &mut declared[di];
                 if !runs {
-                    d.skipped_writer = true;
+                    declared[di].skipped_writer = true;
                     continue;
                 }
+                let (bytes, elements) = sized(&declared[di]);
+                let d = &mut declared[di];
                 let sampled = pass.reads.iter().any(|r| r.resource == w.resource);
-                let new_version = d.current.is_none() || sampled;
+                let buffer = d.decl.buffer().is_some();
+                let new_version = d.current.is_none() || (sampled && !buffer);
                 if new_version {
                     d.versions += 1;
-                    let name =
-                        if d.versions == 1 { d.decl.name.clone() } else { format!("{}#{}", d.decl.name, d.versions) };
+                    let base = d.decl.name();
+                    let name = if d.versions == 1 { base.to_owned() } else { format!("{base}#{}", d.versions) };
                     // A later version belongs to the effect whose pass made it (the glow's `hdr#2`).
                     let owner = if d.versions == 1 { d.effect } else { ei };
-                    resources.push(FrameResource { name, decl: d.decl.clone(), effect: owner, version: d.versions });
+                    resources.push(FrameResource {
+                        name,
+                        decl: d.decl.clone(),
+                        effect: owner,
+                        version: d.versions,
+                        bytes,
+                        elements,
+                    });
                     d.current = Some(resources.len() - 1);
                 }
                 writes.push((d.current.unwrap_or(0), w.clear));
@@ -539,14 +697,14 @@ pub fn resolve(
             if let PassKind::Copy = pass.kind {
                 if let (Some(r), Some(w)) = (pass.reads.first(), pass.writes.first()) {
                     let (a, b) = (
-                        declared.iter().find(|d| d.decl.name == r.resource),
-                        declared.iter().find(|d| d.decl.name == w.resource),
+                        declared.iter().find(|d| d.decl.name() == r.resource).and_then(|d| d.decl.target()),
+                        declared.iter().find(|d| d.decl.name() == w.resource).and_then(|d| d.decl.target()),
                     );
                     if let (Some(a), Some(b)) = (a, b) {
-                        if a.decl.format != b.decl.format || a.decl.size != b.decl.size {
+                        if a.format != b.format || a.size != b.size {
                             diags.push(Diagnostic::at(&effect.file, w.span.clone(), format!(
                                 "copy pass `{}` copies `{}` ({}, {}) into `{}` ({}, {}): formats and sizes must match",
-                                pass.name, a.decl.name, a.decl.format.name(), a.decl.size.describe(), b.decl.name, b.decl.format.name(), b.decl.size.describe()
+                                pass.name, a.name, a.format.name(), a.size.describe(), b.name, b.format.name(), b.size.describe()
                             )).with_label("not the format and size of what it copies"));
                         }
                     }
@@ -573,16 +731,17 @@ pub fn resolve(
         }
     }
     // The output: the last version of the one target marked `output`.
-    let outputs: Vec<&Declared> = declared.iter().filter(|d| d.decl.output).collect();
+    let outputs: Vec<(&Declared, &TargetDecl)> =
+        declared.iter().filter_map(|d| d.decl.target().filter(|t| t.output).map(|t| (d, t))).collect();
     let output = match outputs.as_slice() {
-        [d] => match d.current {
+        [(d, t)] => match d.current {
             Some(v) => Some(v),
             None => {
                 let e = &effects[d.effect].effect;
                 diags.push(Diagnostic::at(
                     &e.file,
-                    d.decl.span.clone(),
-                    format!("the output `{}` is never written", d.decl.name),
+                    t.span.clone(),
+                    format!("the output `{}` is never written", t.name),
                 ));
                 None
             }
@@ -595,23 +754,23 @@ pub fn resolve(
             );
             None
         }
-        [first, second, ..] => {
+        [(first, ft), (second, st), ..] => {
             let e = &effects[second.effect].effect;
             diags.push(
                 Diagnostic::at(
                     &e.file,
-                    second.decl.span.clone(),
+                    st.span.clone(),
                     format!(
                         "a second output target `{}`; `{}` of effect `{}` is the frame's output already",
-                        second.decl.name, first.decl.name, effects[first.effect].effect.name
+                        st.name, ft.name, effects[first.effect].effect.name
                     ),
                 )
                 .with_hint({
                     let first_file = &effects[first.effect].effect.file;
-                    let (line, _) = first_file.line_col(first.decl.span.start);
+                    let (line, _) = first_file.line_col(ft.span.start);
                     format!(
                         "{}:{line} declares `{}`; a frame has one output: other effects write into it or before it",
-                        first_file.name, first.decl.name
+                        first_file.name, ft.name
                     )
                 }),
             );
@@ -640,7 +799,8 @@ pub fn resolve(
     let running_writes: Vec<usize> = order.iter().flat_map(|&p| passes[p].writes.iter().map(|(r, _)| *r)).collect();
     for p in &mut passes {
         for r in &mut p.reads {
-            if r.resource.is_some_and(|v| !running_writes.contains(&v)) {
+            let buffer = r.resource.is_some_and(|v| resources[v].decl.buffer().is_some());
+            if !buffer && r.resource.is_some_and(|v| !running_writes.contains(&v)) {
                 r.resource = None;
             }
         }
@@ -650,6 +810,9 @@ pub fn resolve(
     check_budget(scene, &frame)?;
     Ok(frame)
 }
+
+/// The bytes of one element a particles pass draws: `Particle` of the `particles` module.
+pub const PARTICLE_STRIDE: u64 = 32;
 
 fn format_problem(kind: &PassKind, format: TargetFormat) -> Option<&'static str> {
     match kind {
@@ -671,6 +834,7 @@ fn check_material(
 ) {
     let wanted = match pass.kind {
         PassKind::Compute { .. } => "compute",
+        PassKind::Particles { .. } => "particle",
         _ => "fullscreen",
     };
     let span = pass_value_span(effect, pass, "material");
@@ -716,7 +880,7 @@ fn check_budget(scene: &Scene, frame: &Frame) -> Result<(), Diagnostics> {
     }
     let (mut worst, mut worst_bytes) = (0, 0);
     for (i, r) in frame.resources.iter().enumerate() {
-        let b = r.decl.bytes(frame.output_size);
+        let b = r.bytes;
         if frame.live(i) && b > worst_bytes {
             (worst, worst_bytes) = (i, b);
         }
@@ -725,9 +889,9 @@ fn check_budget(scene: &Scene, frame: &Frame) -> Result<(), Diagnostics> {
     let e = &frame.effects[r.effect].effect;
     Err(Diagnostic::at(
         &e.file,
-        r.decl.span.clone(),
+        r.decl.span(),
         format!(
-            "the frame needs {} of render targets, over the scene's budget of {}; the largest is `{}` of effect `{}`, {}",
+            "the frame needs {} of render targets and buffers, over the scene's budget of {}; the largest is `{}` of effect `{}`, {}",
             bytes_and_mib(total),
             bytes_and_mib(frame.budget),
             r.name,

@@ -120,6 +120,18 @@ impl IncludeLibrary {
         out.push(name.to_string());
     }
 
+    /// The std430 layout of every struct the library declares, by name (modules after those
+    /// they include, so a struct may hold one of an included module's).
+    pub fn struct_layouts(&self) -> BTreeMap<String, crate::structs::StructLayout> {
+        let mut known = BTreeMap::new();
+        for name in self.closure(&self.module_names()) {
+            if let Some(m) = self.modules.get(&name) {
+                crate::structs::layouts(&m.file.text, &mut known);
+            }
+        }
+        known
+    }
+
     /// The source with every `#include` replaced by the module's text (each module once, with
     /// `#line` directives), as a standalone compiler that knows nothing of the library needs it.
     /// `text_of` gives the text to inline for a module (the pruned text of a stage), or `None`

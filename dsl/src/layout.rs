@@ -27,7 +27,8 @@ pub struct BindingDesc {
     pub binding: u32,
     pub name: String,
     pub kind: BindingKind,
-    /// `2d`, `cube`, or the storage image format; empty for buffers.
+    /// `2d`, `cube`, or the storage image format; a storage buffer parameter's element struct;
+    /// empty for other buffers.
     pub dimension: String,
     /// The built-in or path bound by default (material textures only).
     pub default: Option<String>,
@@ -163,6 +164,7 @@ pub fn reflect(material: &Material, pass: Pass) -> Reflection {
             ParamType::Texture2d => (BindingKind::CombinedImageSampler, "2d".to_string()),
             ParamType::TextureCube => (BindingKind::CombinedImageSampler, "cube".to_string()),
             ParamType::Image2d { format } => (BindingKind::StorageImage, format.name().to_string()),
+            ParamType::Buffer { element } => (BindingKind::StorageBuffer, element.clone()),
             _ => unreachable!("only resources are bound"),
         };
         let default = match &p.default {

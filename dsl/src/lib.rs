@@ -34,6 +34,7 @@ pub mod prune;
 pub mod reach;
 pub mod scene;
 pub mod scene_parse;
+pub mod structs;
 
 pub use diagnostic::{Diagnostic, Diagnostics, SourceFile};
 pub use key::PermutationKey;

@@ -204,11 +204,28 @@ pub enum ParamType {
     Image2d {
         format: ImageFormat,
     },
+    /// A storage buffer for compute materials: a runtime-sized array of `element`, a struct of
+    /// an include module the code `uses`.
+    Buffer {
+        element: String,
+    },
 }
 
 impl ParamType {
-    pub const NAMES: [&'static str; 11] =
-        ["float", "int", "bool", "vec2", "vec3", "vec4", "color", "angle", "texture2d", "texture_cube", "image2d"];
+    pub const NAMES: [&'static str; 12] = [
+        "float",
+        "int",
+        "bool",
+        "vec2",
+        "vec3",
+        "vec4",
+        "color",
+        "angle",
+        "texture2d",
+        "texture_cube",
+        "image2d",
+        "buffer",
+    ];
 
     pub fn name(&self) -> &'static str {
         match self {
@@ -223,6 +240,7 @@ impl ParamType {
             ParamType::Texture2d => "texture2d",
             ParamType::TextureCube => "texture_cube",
             ParamType::Image2d { .. } => "image2d",
+            ParamType::Buffer { .. } => "buffer",
         }
     }
 
@@ -254,6 +272,7 @@ impl ParamType {
             ParamType::Texture2d => "sampler2D",
             ParamType::TextureCube => "samplerCube",
             ParamType::Image2d { .. } => "image2D",
+            ParamType::Buffer { .. } => "buffer",
         }
     }
 }

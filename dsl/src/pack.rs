@@ -29,7 +29,7 @@ use crate::layout::Reflection;
 use crate::material::Stage;
 
 pub const MAGIC: &[u8; 8] = b"DPOURPAK";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 32;
 const BLOB_ENTRY_LEN: usize = 48;
 const CHECKSUM_LEN: usize = 32;
@@ -89,6 +89,10 @@ pub struct EffectSource {
     /// The file's display name (`materials/post/glow.effect.toml`).
     pub file: String,
     pub text: String,
+    /// The std430 stride of each buffer element struct the effect names, from the include
+    /// library the pack was built with (the runtime has no includes).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub strides: Vec<(String, u64)>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]

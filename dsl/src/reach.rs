@@ -222,7 +222,9 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
             kind => {
                 let Some(mi) = kind.material().and_then(find) else { continue };
                 let m = &library.materials[mi];
-                for &pass in &m.passes {
+                // A particles pass draws its material's transparent pass; other kinds run every pass.
+                let particles = matches!(kind, PassKind::Particles { .. });
+                for &pass in m.passes.iter().filter(|&&p| !particles || p == Pass::Transparent) {
                     let perm = Permutation { pass, values: vec![0; m.axes.len()] };
                     if !excluded(m, &perm) {
                         add(mi, perm, Reason::Effect { pass: fp.name.clone() });

@@ -3,6 +3,11 @@
 //! remaining passes touch, inserts the barriers between them, begins and ends dynamic
 //! rendering, and wraps every pass in GPU timestamps.
 //!
+//! Storage buffers are resources of the same graph: passes read and write them (compute
+//! passes update them in place, particle passes draw from them), the graph orders those uses
+//! with memory barriers, and a buffer keeps its contents from frame to frame (the renderer
+//! waits for each frame, so the next frame's first use sees the last frame's writes).
+//!
 //! Building a graph is declarative ([`GraphBuilder`]); the renderer declares the passes and
 //! targets of the scene's resolved effects ([`downpour_dsl::frame::Frame`]) and records each
 //! pass's draws through the callback of [`FrameGraph::execute`]. Passes are declared in frame
@@ -14,8 +19,8 @@
 use downpour_dsl::frame::{self, PlanPass};
 
 use crate::vulkan::{
-    vk, Access, ColorAttachment, CommandRecorder, DepthAttachment, Device, GpuTimer, Image, ImageDesc, RenderingDesc,
-    Result, RuntimeError,
+    vk, Access, Buffer, BufferDesc, BufferLocation, ColorAttachment, CommandRecorder, DepthAttachment, Device,
+    GpuTimer, Image, ImageDesc, RenderingDesc, Result, RuntimeError,
 };
 
 /// The size of a target, relative to the frame's output.
@@ -27,17 +32,24 @@ pub enum TargetSize {
     Fixed(u32, u32),
 }
 
-/// A render target a pass can declare.
+/// A render target a pass can declare, or a storage buffer (`buffer` bytes).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct TargetDesc {
     pub name: String,
     pub format: vk::Format,
     pub size: TargetSize,
+    /// `Some(bytes)` for a storage buffer; then `format` and `size` are unused.
+    pub buffer: Option<u64>,
 }
 
 impl TargetDesc {
     pub fn new(name: impl Into<String>, format: vk::Format, size: TargetSize) -> Self {
-        Self { name: name.into(), format, size }
+        Self { name: name.into(), format, size, buffer: None }
+    }
+
+    /// A device-local storage buffer of `bytes`, zero when created.
+    pub fn buffer(name: impl Into<String>, bytes: u64) -> Self {
+        Self { name: name.into(), format: vk::Format::UNDEFINED, size: TargetSize::Full, buffer: Some(bytes.max(4)) }
     }
 
     pub fn extent(&self, output: vk::Extent2D) -> vk::Extent2D {
@@ -89,6 +101,18 @@ impl PassDecl {
     /// Rendered into as the colour attachment, cleared first when `clear` is given.
     pub fn color(mut self, target: TargetId, clear: Option<[f32; 4]>) -> Self {
         self.writes.push(TargetUse { target, access: Access::ColorAttachmentWrite, clear });
+        self
+    }
+
+    /// Read in `access` (sampled or as storage, by a shader stage), without an attachment.
+    pub fn read(mut self, target: TargetId, access: Access) -> Self {
+        self.reads.push(TargetUse { target, access, clear: None });
+        self
+    }
+
+    /// Written as a storage image or buffer by a compute shader (reading it too is allowed).
+    pub fn storage(mut self, target: TargetId) -> Self {
+        self.writes.push(TargetUse { target, access: Access::ComputeShaderWrite, clear: None });
         self
     }
 
@@ -155,7 +179,15 @@ impl GraphBuilder {
             }
         }
         let mut images = Vec::with_capacity(self.targets.len());
+        let mut buffers = Vec::with_capacity(self.targets.len());
         for (i, desc) in self.targets.iter().enumerate() {
+            if let Some(bytes) = desc.buffer {
+                let used = self.keep_unused || !plan.usage[i].is_empty();
+                images.push(None);
+                buffers.push(if used { Some(Buffer::new(device, &desc.name, storage_buffer(bytes))?) } else { None });
+                continue;
+            }
+            buffers.push(None);
             let mut usage = plan.usage[i];
             if self.keep_unused && usage.is_empty() {
                 let depth = matches!(desc.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT);
@@ -174,8 +206,34 @@ impl GraphBuilder {
                 Some(Image::new(device, &desc.name, image_desc)?)
             });
         }
-        Ok(FrameGraph { targets: self.targets, images, passes: self.passes, order: plan.order, outputs: self.outputs })
+        // Buffers start at zero: a persistent one's first frame reads zeros, not garbage.
+        let created: Vec<&Buffer> = buffers.iter().flatten().collect();
+        if !created.is_empty() {
+            device.submit_and_wait("zero storage buffers", |rec| {
+                for b in &created {
+                    rec.fill_buffer(b, 0);
+                }
+                rec.memory_barrier(Access::TransferWrite, Access::ComputeShaderWrite);
+                Ok(())
+            })?;
+        }
+        Ok(FrameGraph {
+            targets: self.targets,
+            images,
+            buffers,
+            passes: self.passes,
+            order: plan.order,
+            outputs: self.outputs,
+        })
     }
+}
+
+fn storage_buffer(bytes: u64) -> BufferDesc {
+    BufferDesc::new(
+        bytes,
+        vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC,
+        BufferLocation::DeviceLocal,
+    )
 }
 
 struct Plan {
@@ -187,7 +245,9 @@ fn usage_for(access: Access) -> vk::ImageUsageFlags {
     match access {
         Access::ColorAttachmentWrite => vk::ImageUsageFlags::COLOR_ATTACHMENT,
         Access::DepthAttachmentWrite => vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-        Access::FragmentShaderRead | Access::ComputeShaderRead => vk::ImageUsageFlags::SAMPLED,
+        Access::FragmentShaderRead | Access::ComputeShaderRead | Access::VertexShaderRead => {
+            vk::ImageUsageFlags::SAMPLED
+        }
         Access::ComputeShaderWrite => vk::ImageUsageFlags::STORAGE,
         Access::TransferRead => vk::ImageUsageFlags::TRANSFER_SRC,
         Access::TransferWrite => vk::ImageUsageFlags::TRANSFER_DST,
@@ -234,6 +294,7 @@ fn plan(passes: &[PassDecl], target_count: usize, outputs: &[(TargetId, Access)]
 pub struct FrameGraph {
     targets: Vec<TargetDesc>,
     images: Vec<Option<Image>>,
+    buffers: Vec<Option<Buffer>>,
     passes: Vec<PassDecl>,
     order: Vec<PassId>,
     outputs: Vec<(TargetId, Access)>,
@@ -243,6 +304,11 @@ impl FrameGraph {
     /// The image of a target, if any kept pass uses it.
     pub fn image(&self, target: TargetId) -> Option<&Image> {
         self.images.get(target.0).and_then(Option::as_ref)
+    }
+
+    /// The buffer of a storage-buffer resource, if any kept pass uses it.
+    pub fn buffer(&self, target: TargetId) -> Option<&Buffer> {
+        self.buffers.get(target.0).and_then(Option::as_ref)
     }
 
     /// The image of a target a kept pass uses, or an error naming it.
@@ -262,9 +328,14 @@ impl FrameGraph {
         &self.passes[pass.0].name
     }
 
-    /// The names of the targets that were created.
+    /// The names of the targets and buffers that were created.
     pub fn created_targets(&self) -> Vec<&str> {
-        self.targets.iter().zip(&self.images).filter(|(_, i)| i.is_some()).map(|(t, _)| t.name.as_str()).collect()
+        self.targets
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| self.images[*i].is_some() || self.buffers[*i].is_some())
+            .map(|(_, t)| t.name.as_str())
+            .collect()
     }
 
     /// Records one frame: for each pass in order, the barriers its uses need, its rendering
@@ -279,16 +350,24 @@ impl FrameGraph {
         if let Some(t) = timer.as_deref_mut() {
             t.reset(rec);
         }
-        let mut state: Vec<Access> = vec![Access::Nothing; self.targets.len()];
+        // A buffer holds what the last frame's passes wrote (frames are waited for in turn).
+        let mut state: Vec<Access> = self
+            .targets
+            .iter()
+            .map(|t| if t.buffer.is_some() { Access::ComputeShaderWrite } else { Access::Nothing })
+            .collect();
         // Whether the target's last use wrote it: then even the same access needs a barrier.
-        let mut written = vec![false; self.targets.len()];
+        let mut written: Vec<bool> = self.targets.iter().map(|t| t.buffer.is_some()).collect();
         for &pass_id in &self.order {
             let pass = &self.passes[pass_id.0];
             for u in pass.uses() {
-                let image = self.require(u.target)?;
                 let t = u.target.0;
                 if state[t] != u.access || written[t] {
-                    rec.transition(image, state[t], u.access);
+                    if self.targets[t].buffer.is_some() {
+                        rec.memory_barrier(state[t], u.access);
+                    } else {
+                        rec.transition(self.require(u.target)?, state[t], u.access);
+                    }
                     state[t] = u.access;
                 }
                 written[t] = u.access.writes();
@@ -309,7 +388,7 @@ impl FrameGraph {
             }
         }
         for &(target, access) in &self.outputs {
-            if let Some(image) = self.image(target) {
+            if let (Some(image), None) = (self.image(target), self.targets[target.0].buffer) {
                 if state[target.0] != access || written[target.0] {
                     rec.transition(image, state[target.0], access);
                 }
@@ -327,6 +406,9 @@ impl FrameGraph {
         let mut depth = None;
         let mut extent = None;
         for w in &pass.writes {
+            if !matches!(w.access, Access::ColorAttachmentWrite | Access::DepthAttachmentWrite) {
+                continue;
+            }
             let image = self.require(w.target)?;
             match w.access {
                 Access::ColorAttachmentWrite => color.push(ColorAttachment { view: image.view(), clear: w.clear }),

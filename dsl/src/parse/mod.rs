@@ -125,11 +125,11 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
         }
     }
     for p in &param_list {
-        if matches!(p.ty, ParamType::Image2d { .. }) && domain != Domain::Compute {
+        if matches!(p.ty, ParamType::Image2d { .. } | ParamType::Buffer { .. }) && domain != Domain::Compute {
             cx.diags.push(Diagnostic::at(
                 &file,
                 p.span.clone(),
-                format!("parameter `{}`: image2d is only allowed in compute materials", p.name),
+                format!("parameter `{}`: {} is only allowed in compute materials", p.name, p.ty.name()),
             ));
         }
     }

@@ -44,6 +44,7 @@ impl Cx {
         let mut range = None;
         let mut doc = None;
         let mut format = None;
+        let mut element = None;
         for (k, v) in t.iter() {
             match k.get_ref().as_ref() {
                 "type" => ty_value = Some(v),
@@ -51,11 +52,12 @@ impl Cx {
                 "range" => range = Some(v),
                 "doc" => doc = self.string(v, "doc").map(str::to_string),
                 "format" => format = Some(v),
+                "element" => element = Some(v),
                 other => self.unknown_key(
                     k,
                     other,
                     &format!("in parameter `{name}`"),
-                    &["type", "default", "range", "doc", "format"],
+                    &["type", "default", "range", "doc", "format", "element"],
                 ),
             }
         }
@@ -92,6 +94,22 @@ impl Cx {
                     }
                 }
             }
+            "buffer" => {
+                let Some(e) = element else {
+                    self.error(span, format!("buffer parameter `{name}` needs an `element`")).hint = Some(
+                        "name the struct of an include module each element is, e.g. `element = \"Particle\"`".into(),
+                    );
+                    return None;
+                };
+                let es = self.string(e, "element")?;
+                let glsl_name = es.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                    && es.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+                if !glsl_name {
+                    self.error(e.span(), format!("`{es}` is not a struct name"));
+                    return None;
+                }
+                ParamType::Buffer { element: es.to_string() }
+            }
             other => {
                 let d = self.error(ty_value.span(), format!("unknown parameter type `{other}`"));
                 d.hint = Some(match closest(other, &ParamType::NAMES) {
@@ -103,6 +121,10 @@ impl Cx {
         };
         if format.is_some() && !matches!(ty, ParamType::Image2d { .. }) {
             self.error(format.map(|f| f.span()).unwrap_or(span.clone()), "`format` is only for image2d parameters");
+            return None;
+        }
+        if element.is_some() && !matches!(ty, ParamType::Buffer { .. }) {
+            self.error(element.map(|f| f.span()).unwrap_or(span.clone()), "`element` is only for buffer parameters");
             return None;
         }
 
@@ -131,6 +153,11 @@ impl Cx {
                 return None;
             }
             (ParamType::Image2d { .. }, None) => ParamValue::None,
+            (ParamType::Buffer { .. }, Some(d)) => {
+                self.error(d.span(), "a buffer parameter has no default: the effect's pass binds it");
+                return None;
+            }
+            (ParamType::Buffer { .. }, None) => ParamValue::None,
             (ParamType::Texture2d | ParamType::TextureCube, d) => {
                 let Some(d) = d else {
                     return Some(Param {

@@ -5,7 +5,7 @@
 use super::setup::Renderer;
 use super::{RenderError, RIPPLES_PASS};
 use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
-use crate::passes::record_draws;
+use crate::passes::{record_work, Clock};
 use crate::vulkan::{Access, PassTiming, Rgba8Image};
 use crate::water::PuddleWater;
 
@@ -47,9 +47,10 @@ impl Renderer<'_> {
             if let Some(map) = ripple_map {
                 rec.transition(map, Access::ComputeShaderWrite, Access::FragmentShaderRead);
             }
+            let clock = Clock { frame_index: index, time, dt: 1.0 / rate };
             this.graph.execute(rec, timer.as_mut(), |pass, rec| {
-                let draws = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
-                record_draws(rec, &this.library, draws, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
+                let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
+                record_work(rec, &this.library, work, clock, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
             })?;
             if let Some(map) = ripple_map {
                 rec.transition(map, Access::FragmentShaderRead, Access::ComputeShaderWrite);

@@ -9,9 +9,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use downpour_dsl::effect::Size;
 use downpour_dsl::effect::{Fallback, PassKind, PassParam, TargetFormat, View};
 use downpour_dsl::effect_parse::parse_effect;
-use downpour_dsl::frame::{self, Frame};
+use downpour_dsl::frame::{self, Frame, ResourceDecl};
 use downpour_dsl::layout::{BindingDesc, BindingKind};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::{ParamOverride, Scene};
@@ -22,7 +23,7 @@ use crate::frame_data::{self, ROTATION_TEXTURE_SIZE};
 use crate::graph::{FrameGraph, GraphBuilder, PassDecl, PassId, TargetDesc, TargetId, TargetSize};
 use crate::math::{Mat4, Vec3};
 use crate::passes::scene::{self as scene_pass, material_info};
-use crate::passes::{allocate_sets, Bound, Draw};
+use crate::passes::{allocate_sets, Bound, Dispatch, Draw, Work};
 use crate::scene_gpu::{self, GpuMesh, MeshData, TextureCache, TextureEncoding};
 use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
@@ -63,7 +64,7 @@ pub(super) struct Renderer<'a> {
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
     /// The draws of each graph pass.
-    pub(super) work: HashMap<PassId, Vec<Draw>>,
+    pub(super) work: HashMap<PassId, Vec<Work>>,
     pub(super) param_updates: Vec<ParamUpdate>,
     pub(super) buffers: Vec<Buffer>,
     pub(super) timer: Option<GpuTimer>,
@@ -76,6 +77,7 @@ pub(super) struct Renderer<'a> {
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
     _fixed: Vec<Image>,
+    _particle_draw: Buffer,
     /// The lattice a render keeping unused resources allocates for a scene without ripples.
     _unused_water: Option<LatticeImages>,
     _samplers: Samplers,
@@ -107,7 +109,13 @@ pub fn pack_effects(pack: &Pack) -> Result<Vec<downpour_dsl::effect::Effect>, Di
     let mut out = Vec::new();
     for e in &pack.manifest.effects {
         match parse_effect(Arc::new(SourceFile::new(e.file.as_str(), e.file.as_str(), e.text.as_str()))) {
-            Ok(effect) => out.push(effect),
+            Ok(mut effect) => {
+                // The include library's struct strides, as the build that made the pack saw them.
+                let stride = |name: &str| e.strides.iter().find(|(n, _)| n == name).map(|(_, s)| *s);
+                let known: Vec<&str> = e.strides.iter().map(|(n, _)| n.as_str()).collect();
+                diags.extend(effect.link_elements(&stride, &known));
+                out.push(effect);
+            }
             Err(d) => diags.extend(d),
         }
     }
@@ -139,6 +147,44 @@ fn graph_size(size: downpour_dsl::effect::TargetSize) -> TargetSize {
         downpour_dsl::effect::TargetSize::Output => TargetSize::Full,
         downpour_dsl::effect::TargetSize::Divided(d) => TargetSize::Divided(d),
         downpour_dsl::effect::TargetSize::Fixed(w, h) => TargetSize::Fixed(w, h),
+    }
+}
+
+/// The material, domain and material pass of a pass kind that runs one material.
+fn material_pass_of(kind: &PassKind) -> Option<(&str, &'static str, &'static str)> {
+    match kind {
+        PassKind::Fullscreen { material } => Some((material, "fullscreen", "post")),
+        PassKind::Compute { material, .. } => Some((material, "compute", "simulate")),
+        PassKind::Particles { material, .. } => Some((material, "particle", "transparent")),
+        _ => None,
+    }
+}
+
+/// A compute pass's invocations in x and y: numbers, `int` parameters of its effect, or the
+/// size of a resource (a target's texels, a buffer's elements).
+fn dispatch_size(frame: &Frame, pass: usize, threads: &[Size; 2]) -> [u32; 2] {
+    let fp = &frame.passes[pass];
+    let effect = &frame.effects[fp.effect];
+    let resource = |name: &str| -> [u32; 2] {
+        match frame.resources.iter().find(|r| r.decl.name() == name) {
+            Some(r) => match &r.decl {
+                ResourceDecl::Target(t) => t.size.extent(frame.output_size),
+                ResourceDecl::Buffer(_) => [u32::try_from(r.elements).unwrap_or(u32::MAX), 1],
+            },
+            None => [0, 0],
+        }
+    };
+    let one = |size: &Size, axis: usize| -> u32 {
+        match size {
+            Size::Fixed(n) => *n,
+            Size::Param(p) => effect.value(p, 0.0).and_then(|v| v.first().copied()).map_or(0, |v| v.max(0.0) as u32),
+            Size::Resource(r) => resource(r)[axis],
+        }
+    };
+    match threads {
+        // A resource's name alone: its whole size.
+        [Size::Resource(r), Size::Fixed(0)] => resource(r),
+        [x, y] => [one(x, 0), one(y, 1)],
     }
 }
 
@@ -203,19 +249,20 @@ impl<'a> Renderer<'a> {
                 }
             }
         }
-        // Fullscreen materials, each axis at its first value.
+        // Fullscreen, compute and particle materials, each axis at its first value.
         let mut pass_keys: HashMap<usize, downpour_dsl::PermutationKey> = HashMap::new();
         for &p in &frame.order {
             let fp = &frame.passes[p];
-            if let PassKind::Fullscreen { material } = &fp.pass.kind {
-                let missing = || RenderError::MissingPostMaterial { material: material.clone(), pass: fp.name.clone() };
-                let entry = library.material(material).filter(|m| m.domain == "fullscreen").ok_or_else(missing)?;
+            if let Some((material, domain, pass)) = material_pass_of(&fp.pass.kind) {
+                let missing =
+                    || RenderError::MissingPostMaterial { material: material.to_owned(), pass: fp.name.clone() };
+                let entry = library.material(material).filter(|m| m.domain == domain).ok_or_else(missing)?;
                 let axes: Vec<(String, String)> = entry
                     .axes
                     .iter()
                     .map(|a| (a.name.clone(), a.values.first().cloned().unwrap_or_default()))
                     .collect();
-                let key = scene_pass::select_permutation(&library, entry, "post", &axes).ok_or_else(missing)?;
+                let key = scene_pass::select_permutation(&library, entry, pass, &axes).ok_or_else(missing)?;
                 pass_keys.insert(p, key);
             }
         }
@@ -238,14 +285,19 @@ impl<'a> Renderer<'a> {
         let mut targets: Vec<Option<TargetId>> = Vec::with_capacity(frame.resources.len());
         for (i, r) in frame.resources.iter().enumerate() {
             targets.push((frame.live(i) || options.keep_unused).then(|| {
-                builder.target(TargetDesc::new(r.name.clone(), target_format(r.decl.format), graph_size(r.decl.size)))
+                builder.target(match &r.decl {
+                    ResourceDecl::Target(t) => {
+                        TargetDesc::new(r.name.clone(), target_format(t.format), graph_size(t.size))
+                    }
+                    ResourceDecl::Buffer(_) => TargetDesc::buffer(r.name.clone(), r.bytes),
+                })
             }));
         }
         if options.keep_unused {
             // As if every effect of the pack were on: their other targets are created too.
             let effects = pack_effects(&pack).map_err(RenderError::Diagnostics)?;
             for t in effects.iter().flat_map(|e| &e.targets) {
-                if !frame.resources.iter().any(|r| r.decl.name == t.name) {
+                if !frame.resources.iter().any(|r| r.decl.name() == t.name) {
                     let name = format!("{} (unused)", t.name);
                     builder.target(TargetDesc::new(name, target_format(t.format), graph_size(t.size)));
                 }
@@ -256,14 +308,25 @@ impl<'a> Renderer<'a> {
         for &p in &frame.order {
             let fp = &frame.passes[p];
             let mut decl = PassDecl::new(fp.name.clone());
+            let compute = matches!(fp.pass.kind, PassKind::Compute { .. });
             for r in fp.reads.iter().filter_map(|r| r.resource) {
-                decl = decl.sample(target(r)?);
+                let buffer = frame.resources[r].decl.buffer().is_some();
+                // A compute pass that reads and writes a buffer updates it in place: one use.
+                if compute && fp.writes.iter().any(|(w, _)| *w == r) {
+                    continue;
+                }
+                let access = match (&fp.pass.kind, buffer) {
+                    (PassKind::Compute { .. }, _) => Access::ComputeShaderRead,
+                    (PassKind::Particles { .. }, true) => Access::VertexShaderRead,
+                    _ => Access::FragmentShaderRead,
+                };
+                decl = decl.read(target(r)?, access);
             }
             for &(r, clear) in &fp.writes {
-                decl = if frame.resources[r].decl.format.is_depth() {
-                    decl.depth(target(r)?, clear.map(|c| c[0]))
-                } else {
-                    decl.color(target(r)?, clear)
+                decl = match frame.resources[r].decl.format() {
+                    _ if compute => decl.storage(target(r)?),
+                    Some(f) if f.is_depth() => decl.depth(target(r)?, clear.map(|c| c[0])),
+                    _ => decl.color(target(r)?, clear),
                 };
             }
             graph_pass.insert(p, builder.pass(decl));
@@ -405,7 +468,7 @@ impl<'a> Renderer<'a> {
             let mut color = None;
             let mut depth = None;
             for &(r, _) in &frame.passes[p].writes {
-                let f = frame.resources[r].decl.format;
+                let Some(f) = frame.resources[r].decl.format() else { continue };
                 if f.is_depth() {
                     depth = Some(target_format(f));
                 } else {
@@ -477,7 +540,7 @@ impl<'a> Renderer<'a> {
                         planned.push(Planned { pass: p, desc, object: Some(o), textures: bound, params_at: 0 });
                     }
                 }
-                PassKind::Fullscreen { .. } => {
+                kind @ (PassKind::Fullscreen { .. } | PassKind::Compute { .. } | PassKind::Particles { .. }) => {
                     let key = pass_keys[&p];
                     let entry = library
                         .permutation(key)
@@ -487,9 +550,16 @@ impl<'a> Renderer<'a> {
                         .material(&entry.material)
                         .cloned()
                         .ok_or_else(|| RenderError::Scene(format!("material of {key} vanished")))?;
-                    let color = color.ok_or_else(|| RenderError::Scene(format!("`{}` writes no colour", fp.name)))?;
-                    let desc =
-                        PipelineDesc { key, targets: PassTargets::with_formats("post", &material, Some(color), None)? };
+                    let targets = match kind {
+                        PassKind::Compute { .. } => PassTargets::Compute,
+                        _ => {
+                            let color =
+                                color.ok_or_else(|| RenderError::Scene(format!("`{}` writes no colour", fp.name)))?;
+                            let depth = if matches!(kind, PassKind::Particles { .. }) { depth } else { None };
+                            PassTargets::with_formats(&entry.pass, &material, Some(color), depth)?
+                        }
+                    };
+                    let desc = PipelineDesc { key, targets };
                     library.pipeline(device, desc)?;
                     let reflection = library.reflection(entry.layout).clone();
                     let params = frame_data::param_block(&reflection.params, &pass_params(&frame, p, 0.0)).map_err(
@@ -518,11 +588,10 @@ impl<'a> Renderer<'a> {
                     planned.push(Planned { pass: p, desc, object: None, textures: bound, params_at: buffers.len() });
                     buffers.push(buffer);
                 }
-                kind => {
+                PassKind::Copy => {
                     return Err(RenderError::Scene(format!(
-                        "pass `{}` is a {} pass, which this renderer does not run yet",
-                        fp.name,
-                        kind.name()
+                        "pass `{}` is a copy pass, which this renderer does not run yet",
+                        fp.name
                     )))
                 }
             }
@@ -533,7 +602,9 @@ impl<'a> Renderer<'a> {
         let mut pool = DescriptorPool::new(device, set_count, set_count * 8)?;
         let ripple_map = water.as_ref().map(PuddleWater::normal_map);
         let image_of = |r: Option<usize>| -> Option<&Image> { r.and_then(|r| targets[r]).and_then(|t| graph.image(t)) };
-        let mut work: HashMap<PassId, Vec<Draw>> = HashMap::new();
+        let mut work: HashMap<PassId, Vec<Work>> = HashMap::new();
+        let mut particle_draw = ubo("particle draw data", downpour_dsl::layout::DRAW_DATA_SIZE)?;
+        particle_draw.write(0, &frame_data::draw_data(&Mat4::IDENTITY, [0.0, 0.0]))?;
         for pl in &planned {
             let fp = &frame.passes[pl.pass];
             let owner = pl.object.map_or(fp.name.clone(), |o| scene.objects[o].name.clone());
@@ -547,6 +618,16 @@ impl<'a> Renderer<'a> {
             let globals = if from_light { &shadow_globals } else { &camera_globals };
             // What a pass read feeds a binding: the target's current version, or its fallback.
             let read = |b: &BindingDesc| -> Option<Bound> {
+                // What a compute pass writes is bound by the resource's name: storage.
+                if matches!(b.kind, BindingKind::StorageBuffer | BindingKind::StorageImage) {
+                    let written = fp.writes.iter().map(|(r, _)| *r).find(|&r| frame.resources[r].decl.name() == b.name);
+                    let read = fp.reads.iter().find(|r| r.binding == b.name).and_then(|r| r.resource);
+                    let t = written.or(read).and_then(|r| targets[r])?;
+                    return match b.kind {
+                        BindingKind::StorageBuffer => graph.buffer(t).map(Bound::Storage),
+                        _ => graph.image(t).map(Bound::StorageImage),
+                    };
+                }
                 let r = fp.reads.iter().find(|r| r.binding == b.name)?;
                 Some(match (image_of(r.resource), b.kind) {
                     (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
@@ -561,9 +642,7 @@ impl<'a> Renderer<'a> {
             let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
                 if let Some(bound) = read(b) {
                     if b.kind == BindingKind::ShadowSampler
-                        && fp.reads.iter().any(|r| {
-                            r.binding == b.name && r.format != TargetFormat::D16 && r.format != TargetFormat::D32f
-                        })
+                        && fp.reads.iter().any(|r| r.binding == b.name && !r.format.is_some_and(TargetFormat::is_depth))
                     {
                         return Err(RenderError::Scene(format!(
                             "pass `{}` feeds `{}`, a depth-compare binding, with a colour target",
@@ -588,9 +667,11 @@ impl<'a> Renderer<'a> {
                         Bound::Texture(textures.image(black), &samplers.target)
                     }
                     (1, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[params_at]),
-                    (2, BindingKind::UniformBuffer, _) => match pl.object {
-                        Some(o) => Bound::Uniform(&buffers[object_buffers[&o].1]),
-                        None => return Err(unsupported(&owner, b)),
+                    (2, BindingKind::UniformBuffer, _) => match (pl.object, &fp.pass.kind) {
+                        (Some(o), _) => Bound::Uniform(&buffers[object_buffers[&o].1]),
+                        // Particles are in world space already.
+                        (None, PassKind::Particles { .. }) => Bound::Uniform(&particle_draw),
+                        _ => return Err(unsupported(&owner, b)),
                     },
                     (2, BindingKind::CombinedImageSampler, "lightmap") => match pl.textures.get("lightmap") {
                         Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
@@ -606,9 +687,35 @@ impl<'a> Renderer<'a> {
             let draw = match pl.object {
                 Some(o) => {
                     let mesh = object_mesh[&o];
-                    Draw { pipeline: pl.desc, sets, mesh: Some(mesh), vertex_count: meshes[mesh].vertex_count }
+                    Work::Draw(Draw {
+                        pipeline: pl.desc,
+                        sets,
+                        mesh: Some(mesh),
+                        vertex_count: meshes[mesh].vertex_count,
+                    })
                 }
-                None => Draw { pipeline: pl.desc, sets, mesh: None, vertex_count: 3 },
+                None => match &fp.pass.kind {
+                    PassKind::Compute { threads, .. } => Work::Dispatch(Dispatch {
+                        pipeline: pl.desc,
+                        sets,
+                        threads: dispatch_size(&frame, pl.pass, threads),
+                        local_size: reflection.local_size.unwrap_or([1, 1, 1]),
+                        push_bytes: reflection.push_constants.as_ref().map_or(0, |p| p.size),
+                    }),
+                    PassKind::Particles { buffer, .. } => {
+                        let elements =
+                            frame.resources.iter().find(|r| r.decl.name() == buffer).map_or(0, |r| r.elements);
+                        // Six corners per particle; the count a pass draws fits in 32 bits.
+                        let vertex_count = u32::try_from(elements.saturating_mul(6)).map_err(|_| {
+                            RenderError::Scene(format!(
+                                "pass `{}` draws {elements} particles, more than 715827882",
+                                fp.name
+                            ))
+                        })?;
+                        Work::Draw(Draw { pipeline: pl.desc, sets, mesh: None, vertex_count })
+                    }
+                    _ => Work::Draw(Draw { pipeline: pl.desc, sets, mesh: None, vertex_count: 3 }),
+                },
             };
             work.entry(graph_pass[&pl.pass]).or_default().push(draw);
         }
@@ -641,6 +748,7 @@ impl<'a> Renderer<'a> {
             water_memory,
             _textures: textures,
             _fixed: vec![rotation, no_shadow],
+            _particle_draw: particle_draw,
             _unused_water: unused_water,
             _samplers: samplers,
             _pool: pool,

@@ -20,6 +20,8 @@ pub enum Access {
     FragmentShaderRead,
     /// Sampled or read in a compute shader.
     ComputeShaderRead,
+    /// Read as a storage buffer (or sampled) in a vertex shader: particles from their buffer.
+    VertexShaderRead,
     /// Written (and possibly read) as a storage image or buffer in a compute shader.
     ComputeShaderWrite,
     TransferRead,
@@ -63,6 +65,11 @@ impl Access {
             ),
             Self::ComputeShaderRead => (
                 S::COMPUTE_SHADER,
+                A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ | A::UNIFORM_READ,
+                L::READ_ONLY_OPTIMAL,
+            ),
+            Self::VertexShaderRead => (
+                S::VERTEX_SHADER,
                 A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ | A::UNIFORM_READ,
                 L::READ_ONLY_OPTIMAL,
             ),

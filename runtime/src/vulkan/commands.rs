@@ -155,6 +155,13 @@ impl<'a> CommandRecorder<'a> {
         unsafe { self.device.cmd_draw(self.cmd, vertex_count, instance_count, 0, 0) };
     }
 
+    /// Fills the whole of `buffer` with the 32-bit `value` (a transfer write).
+    pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
+        // SAFETY: the command buffer is recording outside a rendering pass; the buffer was
+        // created with TRANSFER_DST.
+        unsafe { self.device.cmd_fill_buffer(self.cmd, buffer.raw(), 0, vk::WHOLE_SIZE, value) };
+    }
+
     pub fn dispatch(&mut self, groups_x: u32, groups_y: u32, groups_z: u32) {
         // SAFETY: the command buffer is recording with a compute pipeline bound.
         unsafe { self.device.cmd_dispatch(self.cmd, groups_x, groups_y, groups_z) };
