@@ -245,3 +245,50 @@ fn the_water_integrator_selects_the_ripple_permutations() {
         ["cn_finish", "cn_jacobi", "cn_rhs"].into_iter().map(str::to_string).collect()
     );
 }
+
+/// A fullscreen pass's `features` pick the axis values of its material's permutation, and
+/// pruning reaches that permutation and no other.
+#[test]
+fn a_pass_reaches_the_axis_values_its_features_name() {
+    let mut lib = library();
+    let text = r#"
+[effect]
+stage = "display"
+
+[targets.final]
+format = "rgba8_srgb"
+output = true
+
+[[passes]]
+name = "film"
+kind = "fullscreen"
+material = "tonemap"
+features = { curve = "per_channel" }
+inputs = { hdr_color = "hdr" }
+writes = ["final"]
+"#;
+    let file = Arc::new(SourceFile::new("graded.effect.toml", "graded.effect.toml", text));
+    lib.effects.push(downpour_dsl::effect_parse::parse_effect(file).expect("the effect is valid"));
+    let s = scene_from(&format!(
+        "{}\n[effects.street]\nshadows = false\n\n[effects.graded]\n",
+        fs::read_to_string(repo().join("scenes/test_plane/scene.toml"))
+            .unwrap()
+            .split("\n[effects.")
+            .next()
+            .unwrap()
+            .replace("meshes/", "../test_plane/meshes/")
+            .replace("lightmaps/", "../test_plane/lightmaps/")
+    ));
+    let plan = build::plan_for_scene(lib, &s, 1000).unwrap();
+    let tonemaps: Vec<String> = plan
+        .permutations
+        .iter()
+        .filter(|p| plan.library.materials[p.material].name == "tonemap")
+        .map(|p| {
+            let m = &plan.library.materials[p.material];
+            p.permutation.live_axes(m).iter().map(|(a, v)| format!("{a}={v}")).collect::<Vec<_>>().join(" ")
+        })
+        .collect();
+    assert_eq!(tonemaps.len(), 1, "{tonemaps:?}");
+    assert!(tonemaps[0].contains("curve=per_channel"), "{tonemaps:?}");
+}

@@ -89,6 +89,7 @@ impl Library {
             domain: m.domain.name().to_owned(),
             passes: m.passes.iter().map(|p| p.name().to_owned()).collect(),
             blended: m.blend != crate::material::Blend::Opaque,
+            axes: m.axes.iter().map(|a| (a.name.clone(), a.values.iter().map(|v| v.as_text()).collect())).collect(),
         })
     }
 }

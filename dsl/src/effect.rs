@@ -376,6 +376,9 @@ pub struct EffectPass {
     pub reads: Vec<ResourceUse>,
     pub writes: Vec<ResourceUse>,
     pub params: Vec<(String, PassParam, Range<usize>)>,
+    /// Axis values of the pass's material (fullscreen, compute, particles): `(axis, value,
+    /// span)`; an axis not named takes its first value.
+    pub features: Vec<(String, String, Range<usize>)>,
     pub span: Range<usize>,
 }
 

@@ -37,7 +37,7 @@ pub const EFFECT_SUFFIX: &str = ".effect.toml";
 /// The material passes a `scene` pass can draw.
 pub const SCENE_MATERIAL_PASSES: [&str; 4] = ["main", "depth", "transparent", "reflection"];
 
-const PASS_KEYS: [&str; 13] = [
+const PASS_KEYS: [&str; 14] = [
     "name",
     "kind",
     "material",
@@ -45,6 +45,7 @@ const PASS_KEYS: [&str; 13] = [
     "view",
     "threads",
     "buffer",
+    "features",
     "when",
     "reads",
     "writes",
@@ -689,11 +690,11 @@ impl Cx {
                 PassKind::Scene { material_pass, view }
             }
             "fullscreen" => {
-                allowed.extend(["material", "inputs", "clear"]);
+                allowed.extend(["material", "inputs", "clear", "features"]);
                 PassKind::Fullscreen { material: material(self)? }
             }
             "compute" => {
-                allowed.extend(["material", "threads", "inputs"]);
+                allowed.extend(["material", "threads", "inputs", "features"]);
                 let material = material(self)?;
                 let threads = match get("threads") {
                     Some(v) => self.threads(v, effect)?,
@@ -707,7 +708,7 @@ impl Cx {
                 PassKind::Compute { material, threads }
             }
             "particles" => {
-                allowed.extend(["material", "buffer", "inputs", "clear"]);
+                allowed.extend(["material", "buffer", "inputs", "clear", "features"]);
                 let material = material(self)?;
                 let buffer = match get("buffer") {
                     Some(v) => {
@@ -848,7 +849,23 @@ impl Cx {
                 }
             }
         }
-        Some(EffectPass { name, kind, when, reads, writes, params, span })
+        let mut features = Vec::new();
+        if let Some(v) = get("features") {
+            if let Some(t) = self.table(v, "passes.features") {
+                for (axis, value) in t.iter() {
+                    let text = match value.get_ref() {
+                        DeValue::String(s) => s.to_string(),
+                        DeValue::Boolean(b) => b.to_string(),
+                        _ => {
+                            self.wrong_type(value, &format!("passes.features.{}", axis.get_ref()), "an axis value");
+                            continue;
+                        }
+                    };
+                    features.push((axis.get_ref().to_string(), text, axis.span().start..value.span().end));
+                }
+            }
+        }
+        Some(EffectPass { name, kind, when, reads, writes, params, features, span })
     }
 
     fn threads(&mut self, v: &Value, effect: &Effect) -> Option<[Size; 2]> {

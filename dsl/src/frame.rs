@@ -35,6 +35,8 @@ pub struct MaterialInfo {
     pub passes: Vec<String>,
     /// Not `opaque`: drawn in the transparent pass when the material has one.
     pub blended: bool,
+    /// Its feature axes with their values, in declaration order.
+    pub axes: Vec<(String, Vec<String>)>,
 }
 
 /// The one rule for which scene passes an object draws in: its material takes part in the
@@ -856,8 +858,51 @@ fn check_material(
             .with_label(format!("not a {wanted} material"))
             .with_hint(format!("a {} pass runs a material of domain \"{wanted}\"", pass.kind.name())),
         ),
-        Some(_) => {}
+        Some(m) => {
+            for (axis, value, span) in &pass.features {
+                let names: Vec<&str> = m.axes.iter().map(|(a, _)| a.as_str()).collect();
+                match m.axes.iter().find(|(a, _)| a == axis) {
+                    None => {
+                        let hint = match closest(axis, &names) {
+                            Some(b) => format!("did you mean `{b}`? `{name}` has: {}", names.join(", ")),
+                            None if names.is_empty() => format!("`{name}` has no feature axes"),
+                            None => format!("`{name}` has: {}", names.join(", ")),
+                        };
+                        diags.push(
+                            Diagnostic::at(
+                                &effect.file,
+                                span.clone(),
+                                format!("material `{name}` has no axis `{axis}`"),
+                            )
+                            .with_label("unknown axis")
+                            .with_hint(hint),
+                        );
+                    }
+                    Some((_, values)) if !values.contains(value) => diags.push(
+                        Diagnostic::at(
+                            &effect.file,
+                            span.clone(),
+                            format!("axis `{axis}` of `{name}` has no value `{value}`"),
+                        )
+                        .with_label("unknown value")
+                        .with_hint(format!("its values: {}", values.join(", "))),
+                    ),
+                    Some(_) => {}
+                }
+            }
+        }
     }
+}
+
+/// The axis values a pass binds its material with: those its `features` name, the first value
+/// of every other axis. `axes` are the material's, in order.
+pub fn pass_axis_values(pass: &EffectPass, axes: &[(String, Vec<String>)]) -> Vec<(String, String)> {
+    axes.iter()
+        .map(|(a, values)| {
+            let chosen = pass.features.iter().find(|(x, _, _)| x == a).map(|(_, v, _)| v.clone());
+            (a.clone(), chosen.unwrap_or_else(|| values.first().cloned().unwrap_or_default()))
+        })
+        .collect()
 }
 
 /// The span of `key`'s value in a pass's table of its effect file (the effect keeps only the

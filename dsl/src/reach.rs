@@ -224,8 +224,17 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
                 let m = &library.materials[mi];
                 // A particles pass draws its material's transparent pass; other kinds run every pass.
                 let particles = matches!(kind, PassKind::Particles { .. });
+                // The pass's `features` (checked when the frame was resolved), first values otherwise.
+                let values: Vec<usize> = m
+                    .axes
+                    .iter()
+                    .map(|a| {
+                        let chosen = fp.pass.features.iter().find(|(x, _, _)| *x == a.name);
+                        chosen.and_then(|(_, v, _)| a.values.iter().position(|x| x.as_text() == *v)).unwrap_or(0)
+                    })
+                    .collect();
                 for &pass in m.passes.iter().filter(|&&p| !particles || p == Pass::Transparent) {
-                    let perm = Permutation { pass, values: vec![0; m.axes.len()] };
+                    let perm = Permutation { pass, values: values.clone() };
                     if !excluded(m, &perm) {
                         add(mi, perm, Reason::Effect { pass: fp.name.clone() });
                     }

@@ -18,6 +18,7 @@ pub fn material_info(material: &MaterialEntry) -> MaterialInfo {
         domain: material.domain.clone(),
         passes: material.passes.clone(),
         blended: material.blend != "opaque",
+        axes: material.axes.iter().map(|a| (a.name.clone(), a.values.clone())).collect(),
     }
 }
 

@@ -249,7 +249,8 @@ impl<'a> Renderer<'a> {
                 }
             }
         }
-        // Fullscreen, compute and particle materials, each axis at its first value.
+        // Fullscreen, compute and particle materials, with the axis values of the pass's
+        // `features` (the first value of every other axis).
         let mut pass_keys: HashMap<usize, downpour_dsl::PermutationKey> = HashMap::new();
         for &p in &frame.order {
             let fp = &frame.passes[p];
@@ -257,11 +258,7 @@ impl<'a> Renderer<'a> {
                 let missing =
                     || RenderError::MissingPostMaterial { material: material.to_owned(), pass: fp.name.clone() };
                 let entry = library.material(material).filter(|m| m.domain == domain).ok_or_else(missing)?;
-                let axes: Vec<(String, String)> = entry
-                    .axes
-                    .iter()
-                    .map(|a| (a.name.clone(), a.values.first().cloned().unwrap_or_default()))
-                    .collect();
+                let axes = frame::pass_axis_values(&fp.pass, &material_info(entry).axes);
                 let key = scene_pass::select_permutation(&library, entry, pass, &axes).ok_or_else(missing)?;
                 pass_keys.insert(p, key);
             }
