@@ -173,3 +173,54 @@ fn the_sparks_effect_adds_moving_light_around_the_lamp_and_runs_the_same_twice()
     assert!(moved(&with[last - 1], &with[last]) > 20, "the sparks move from frame to frame");
     assert_eq!(moved(&without[last - 1], &without[last]), 0, "nothing else moves");
 }
+
+/// A copy pass: the HDR scene copied aside, then drawn back over itself from the copy by a
+/// fullscreen pass. Were the copy not run (or run into the wrong image), the frame would be
+/// black; as it is, it matches the plain frame to a soft blur's difference.
+#[test]
+fn a_copy_pass_copies_a_target_that_a_later_pass_reads() {
+    let dir = repo().join("target/test-copy-pass");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("effects")).unwrap();
+    let vignette = std::fs::read_to_string(repo().join("book/examples/vignette/scene.toml")).unwrap();
+    let scene_text =
+        vignette.split("\n[effects.vignette]").next().unwrap().replace("../../../", "../../") + "\n[effects.aside]\n";
+    std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
+    std::fs::write(
+        dir.join("effects/aside.effect.toml"),
+        r#"[effect]
+description = "The HDR scene copied aside and drawn back from the copy"
+stage = "post"
+
+[targets.aside]
+format = "rgb10a2"
+size = "output"
+
+[[passes]]
+name = "copy"
+kind = "copy"
+reads = ["hdr"]
+writes = ["aside"]
+
+[[passes]]
+name = "back"
+kind = "fullscreen"
+material = "kawase_blur"
+inputs = { source = "aside" }
+writes = ["hdr"]
+params = { offset = 0.0 }
+"#,
+    )
+    .unwrap();
+    let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+    let (pack, _tmp) = build(&scene, "aside");
+    let with = frames(&scene, &pack);
+    let mut plain = scene.clone();
+    plain.effects.retain(|e| e.name != "aside");
+    let without = frames(&plain, &pack);
+    let all = |_: u32, _: u32| true;
+    let (a, b) = (luminance(&with[0], all), luminance(&without[0], all));
+    assert!(b > 0.02, "the plain frame is lit ({b:.4})");
+    assert!((a - b).abs() < 0.1 * b, "copied and drawn back: {a:.4}, plain {b:.4}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

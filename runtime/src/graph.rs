@@ -110,6 +110,18 @@ impl PassDecl {
         self
     }
 
+    /// The source of a copy.
+    pub fn copy_from(mut self, target: TargetId) -> Self {
+        self.reads.push(TargetUse { target, access: Access::TransferRead, clear: None });
+        self
+    }
+
+    /// The destination of a copy.
+    pub fn copy_to(mut self, target: TargetId) -> Self {
+        self.writes.push(TargetUse { target, access: Access::TransferWrite, clear: None });
+        self
+    }
+
     /// Written as a storage image or buffer by a compute shader (reading it too is allowed).
     pub fn storage(mut self, target: TargetId) -> Self {
         self.writes.push(TargetUse { target, access: Access::ComputeShaderWrite, clear: None });

@@ -1,8 +1,8 @@
 //! The generic pass kinds effect files are made of, on top of the frame graph: [`scene`]
 //! (draw the objects' permutations of one material pass from one view), fullscreen passes
 //! (one material over its inputs), compute passes (one compute material dispatched over a
-//! size) and particle passes (a quad per element of a storage buffer), set up by the renderer
-//! with the helpers here. No effect's
+//! size), particle passes (a quad per element of a storage buffer) and copies, set up by the
+//! renderer with the helpers here. No effect's
 //! logic lives here: which passes a frame has, what they read and write and which material
 //! each binds come from the effect files.
 //!
@@ -15,6 +15,7 @@ pub mod scene;
 
 use downpour_dsl::layout::{BindingDesc, Reflection};
 
+use crate::graph::{FrameGraph, TargetId};
 use crate::shaders::{MaterialPipeline, PipelineDesc, PipelineLibrary};
 use crate::vulkan::{
     vk, Buffer, CommandRecorder, DescriptorPool, DescriptorWrite, Device, Image, Result, RuntimeError, Sampler,
@@ -96,10 +97,11 @@ impl Dispatch {
     }
 }
 
-/// What a pass records: draws or dispatches.
+/// What a pass records: draws, dispatches or a copy between two graph targets.
 pub enum Work {
     Draw(Draw),
     Dispatch(Dispatch),
+    Copy { from: TargetId, to: TargetId },
 }
 
 /// The frame's clock, for the push constants of dispatches.
@@ -150,16 +152,18 @@ fn record_draw<'b>(
     Ok(())
 }
 
-/// Records a pass's work in order.
+/// Records a pass's work in order; `graph` gives the images of copies.
 pub fn record_work<'b>(
     rec: &mut CommandRecorder,
     library: &PipelineLibrary,
+    graph: &FrameGraph,
     work: &[Work],
     clock: Clock,
     mesh: impl Fn(usize) -> Option<&'b Buffer>,
 ) -> Result<()> {
     for w in work {
         match w {
+            Work::Copy { from, to } => rec.copy_image(graph.require(*from)?, graph.require(*to)?),
             Work::Draw(draw) => record_draw(rec, library, draw, &mesh)?,
             Work::Dispatch(d) => {
                 let pipeline = pipeline_of(library, &d.pipeline)?;

@@ -50,7 +50,9 @@ impl Renderer<'_> {
             let clock = Clock { frame_index: index, time, dt: 1.0 / rate };
             this.graph.execute(rec, timer.as_mut(), |pass, rec| {
                 let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
-                record_work(rec, &this.library, work, clock, |m| this.meshes.get(m).map(|mesh| &mesh.buffer))
+                record_work(rec, &this.library, &this.graph, work, clock, |m| {
+                    this.meshes.get(m).map(|mesh| &mesh.buffer)
+                })
             })?;
             if let Some(map) = ripple_map {
                 rec.transition(map, Access::FragmentShaderRead, Access::ComputeShaderWrite);

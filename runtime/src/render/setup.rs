@@ -302,10 +302,22 @@ impl<'a> Renderer<'a> {
         }
         let target = |r: usize| targets[r].ok_or_else(|| RenderError::Scene(format!("resource {r} was not declared")));
         let mut graph_pass: HashMap<usize, PassId> = HashMap::new();
+        let mut copies: Vec<(usize, TargetId, TargetId)> = Vec::new();
         for &p in &frame.order {
             let fp = &frame.passes[p];
             let mut decl = PassDecl::new(fp.name.clone());
             let compute = matches!(fp.pass.kind, PassKind::Compute { .. });
+            if let PassKind::Copy = fp.pass.kind {
+                // Frame resolution checked one read and one write of one format and size.
+                let from = fp.reads.first().and_then(|r| r.resource);
+                let to = fp.writes.first().map(|(w, _)| *w);
+                if let (Some(from), Some(to)) = (from, to) {
+                    decl = decl.copy_from(target(from)?).copy_to(target(to)?);
+                    copies.push((p, target(from)?, target(to)?));
+                }
+                graph_pass.insert(p, builder.pass(decl));
+                continue;
+            }
             for r in fp.reads.iter().filter_map(|r| r.resource) {
                 let buffer = frame.resources[r].decl.buffer().is_some();
                 // A compute pass that reads and writes a buffer updates it in place: one use.
@@ -585,12 +597,8 @@ impl<'a> Renderer<'a> {
                     planned.push(Planned { pass: p, desc, object: None, textures: bound, params_at: buffers.len() });
                     buffers.push(buffer);
                 }
-                PassKind::Copy => {
-                    return Err(RenderError::Scene(format!(
-                        "pass `{}` is a copy pass, which this renderer does not run yet",
-                        fp.name
-                    )))
-                }
+                // Recorded from the graph's images: no pipeline, no sets.
+                PassKind::Copy => {}
             }
         }
 
@@ -600,6 +608,9 @@ impl<'a> Renderer<'a> {
         let ripple_map = water.as_ref().map(PuddleWater::normal_map);
         let image_of = |r: Option<usize>| -> Option<&Image> { r.and_then(|r| targets[r]).and_then(|t| graph.image(t)) };
         let mut work: HashMap<PassId, Vec<Work>> = HashMap::new();
+        for &(p, from, to) in &copies {
+            work.entry(graph_pass[&p]).or_default().push(Work::Copy { from, to });
+        }
         let mut particle_draw = ubo("particle draw data", downpour_dsl::layout::DRAW_DATA_SIZE)?;
         particle_draw.write(0, &frame_data::draw_data(&Mat4::IDENTITY, [0.0, 0.0]))?;
         for pl in &planned {

@@ -183,6 +183,32 @@ impl<'a> CommandRecorder<'a> {
         };
     }
 
+    /// Copies mip 0, layer 0 of `from` (in `TRANSFER_SRC_OPTIMAL`) into `to` (in
+    /// `TRANSFER_DST_OPTIMAL`), of the same format and size.
+    pub fn copy_image(&mut self, from: &Image, to: &Image) {
+        let layer = whole_layer_copy(from).image_subresource;
+        let region = vk::ImageCopy {
+            src_subresource: layer,
+            src_offset: vk::Offset3D::default(),
+            dst_subresource: layer,
+            dst_offset: vk::Offset3D::default(),
+            extent: vk::Extent3D { width: from.desc().width, height: from.desc().height, depth: 1 },
+        };
+        // SAFETY: the command buffer is recording outside a rendering pass; the caller moved
+        // both images to their transfer layouts; formats and sizes match (the effect's frame
+        // resolution checks copies).
+        unsafe {
+            self.device.cmd_copy_image(
+                self.cmd,
+                from.raw(),
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                to.raw(),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+    }
+
     /// Copies tightly packed texels from the start of `buffer` into mip 0, layer 0 of `image`
     /// (in `TRANSFER_DST_OPTIMAL`).
     pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
