@@ -12,7 +12,7 @@
 //          clamped:    the cell beyond the edge is held at height 0 (a drum skin fixed at its
 //                      rim). Eigenmodes sin(pi m (i + 1) / (n + 1)).
 //          Every function is finite for finite inputs; the host's stability planner
-//          (runtime/src/water/stability.rs) keeps r = c dt / dx inside the stable region.
+//          (dsl/src/stability.rs, the `wave_equation` check) keeps r = c dt / dx stable.
 
 // Whether `p` is a cell of a lattice of `n` cells.
 bool ripple_inside(ivec2 p, ivec2 n) {

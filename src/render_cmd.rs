@@ -199,8 +199,9 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     );
     if args.validate && r.validation_messages > 0 {
         return Err(Failure::Internal(anyhow::anyhow!(
-            "the validation layer reported {} messages",
-            r.validation_messages
+            "the validation layer reported {} messages:\n{}",
+            r.validation_messages,
+            r.validation.join("\n")
         )));
     }
     Ok(())

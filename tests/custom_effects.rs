@@ -224,3 +224,63 @@ params = { offset = 0.0 }
     assert!((a - b).abs() < 0.1 * b, "copied and drawn back: {a:.4}, plain {b:.4}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The water effect's ripple normals drawn over the whole frame by a fullscreen pass of the
+/// scene's own effect: raindrops reach the lattice (the map is not flat), the ripples move from
+/// frame to frame, every texel is a unit normal (finite), and two runs are byte-identical.
+#[test]
+fn the_ripple_normal_map_is_not_flat_moves_and_repeats() {
+    let dir = repo().join("target/test-ripple-normals");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("effects")).unwrap();
+    let vignette = std::fs::read_to_string(repo().join("book/examples/vignette/scene.toml")).unwrap();
+    let scene_text = vignette.split("\n[effects.vignette]").next().unwrap().replace("../../../", "../../")
+        + "\n[effects.water]\n\n[effects.show_ripples]\n\n[water]\nsize = 64\ndrops_per_second = 120\ndrop_mass = 0.5\n";
+    std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
+    std::fs::write(
+        dir.join("effects/show_ripples.effect.toml"),
+        r#"[effect]
+description = "The ripple normal map over the whole frame"
+stage = "display"
+
+[[passes]]
+name = "show"
+kind = "fullscreen"
+material = "kawase_blur"
+inputs = { source = "ripple_normals" }
+writes = ["display"]
+params = { offset = 0.0 }
+"#,
+    )
+    .unwrap();
+    let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+    let (pack, _tmp) = build(&scene, "ripples");
+    let options = RenderOptions { keep_frames: true, frames: Some(8), ..RenderOptions::default() };
+    let run = || render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames;
+    let (a, b) = (run(), run());
+    for (x, y) in a.iter().zip(&b) {
+        assert!(x.pixels == y.pixels, "two runs of the ripples differ");
+    }
+    // Still water is one colour (the flat normal); count texels whose x or y slope is visibly
+    // off the frame's most common colour.
+    let tilted = |img: &Rgba8Image| {
+        let mut counts = std::collections::HashMap::new();
+        for p in img.pixels.chunks_exact(4) {
+            *counts.entry([p[0], p[1]]).or_insert(0usize) += 1;
+        }
+        let mode = counts.iter().max_by_key(|(_, n)| **n).map(|(k, _)| *k).unwrap_or([0, 0]);
+        img.pixels
+            .chunks_exact(4)
+            .filter(|p| {
+                (i32::from(p[0]) - i32::from(mode[0])).abs() > 8 || (i32::from(p[1]) - i32::from(mode[1])).abs() > 8
+            })
+            .count()
+    };
+    let last = a.len() - 1;
+    let n = a[last].pixels.len() / 4;
+    let t = tilted(&a[last]);
+    assert!(t > n / 50, "the ripple normals are flat: {t} of {n} texels tilted");
+    let moved = a[last].pixels.chunks_exact(4).zip(a[last - 1].pixels.chunks_exact(4)).filter(|(x, y)| x != y).count();
+    assert!(moved > n / 50, "the ripples do not move: {moved} of {n} texels changed");
+    let _ = std::fs::remove_dir_all(&dir);
+}

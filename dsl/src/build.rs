@@ -235,6 +235,9 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
             for e in &mut effects {
                 diags.extend(e.link_elements(&|name| layouts.get(name).map(|l| l.stride()), &known));
             }
+            for e in &effects {
+                diags.extend(crate::frame::check_effect_materials(e, &|name| library.material_info(name)));
+            }
             if !diags.is_empty() {
                 return Err(diags);
             }
@@ -358,6 +361,17 @@ pub fn plan_for_scene(library: Library, scene: &Scene, pack_budget: u64) -> Resu
     }
     for (_, c) in &mut materials {
         c.per_pass.retain(|(_, n)| *n > 0);
+    }
+    // Every object's material is listed, also one no running pass draws (its permutations are
+    // pruned): the runtime knows from its passes that the object does not draw.
+    for object in &scene.objects {
+        if let Some(m) = library.materials.iter().find(|m| m.name == object.material) {
+            if !materials.iter().any(|(name, _)| *name == m.name) {
+                let per_axis = m.axes.iter().map(|a| (a.name.clone(), a.values.len() as u64)).collect();
+                materials
+                    .push((m.name.clone(), PermutationCount { total: 0, per_pass: Vec::new(), per_axis, excluded: 0 }));
+            }
+        }
     }
     let count = LibraryCount { total: needed.len() as u64, materials };
     let jobs = needed

@@ -211,10 +211,16 @@ pub struct TargetDecl {
     /// Array layers; a cube map has six.
     pub layers: u32,
     pub cube: bool,
-    /// Kept across frames (its first use in a frame loads it instead of discarding it).
+    /// Kept across frames (zero when created; its first use in a frame sees last frame's).
     pub persistent: bool,
-    /// Keeps last frame's contents readable as `<name>.previous` (ping-pong across frames).
+    /// A ping-pong pair: a compute pass that writes it writes the other image, which is then
+    /// the current one (each repetition of the pass swaps them). Only compute passes bind it.
     pub history: bool,
+    /// Sampled with wrapping coordinates (`address = "repeat"`, a tiling map) instead of
+    /// clamped ones.
+    pub repeat: bool,
+    /// `size = "param"`: a square of an `int` parameter's texels, set when the frame is resolved.
+    pub size_param: Option<String>,
     /// The frame's result: read back (and written as PNG) after the last pass.
     pub output: bool,
     pub fallback: Fallback,
@@ -376,6 +382,21 @@ pub struct EffectPass {
     pub reads: Vec<ResourceUse>,
     pub writes: Vec<ResourceUse>,
     pub params: Vec<(String, PassParam, Range<usize>)>,
+    /// Compute passes: dispatches per frame (or per round of its loop), from a number or an
+    /// `int` parameter; 1 when not given.
+    pub repeat: Option<Size>,
+    /// Compute passes: an `int` parameter; consecutive passes naming the same one run, in order,
+    /// that many rounds a frame (the substeps of a simulation).
+    pub rounds: Option<String>,
+    /// Compute passes: `dispatch.args`, up to four numbers or parameters; `(seconds, dt, 0, 0)`
+    /// when not given.
+    pub args: Vec<PassParam>,
+    /// Compute passes: history targets whose pair swaps after each dispatch (what the pass
+    /// wrote into the other image becomes the current one).
+    pub swap: Vec<String>,
+    /// Resources a pass reads when an enabled effect declares them; otherwise the material's
+    /// default binds (the ripple normals, when the scene runs no ripples).
+    pub optional: Vec<String>,
     /// Axis values of the pass's material (fullscreen, compute, particles): `(axis, value,
     /// span)`; an axis not named takes its first value.
     pub features: Vec<(String, String, Range<usize>)>,

@@ -37,7 +37,7 @@ pub const EFFECT_SUFFIX: &str = ".effect.toml";
 /// The material passes a `scene` pass can draw.
 pub const SCENE_MATERIAL_PASSES: [&str; 4] = ["main", "depth", "transparent", "reflection"];
 
-const PASS_KEYS: [&str; 14] = [
+const PASS_KEYS: [&str; 20] = [
     "name",
     "kind",
     "material",
@@ -46,6 +46,12 @@ const PASS_KEYS: [&str; 14] = [
     "threads",
     "buffer",
     "features",
+    "repeat",
+    "loop",
+    "args",
+    "optional",
+    "outputs",
+    "swap",
     "when",
     "reads",
     "writes",
@@ -117,6 +123,17 @@ pub fn parse_effect(file: Arc<SourceFile>) -> Result<Effect, Diagnostics> {
     for b in &effect.buffers {
         if let Count::Param(p) = &b.count {
             cx.check_param_type(&effect, p, &[EffectParamType::Int], b.span.clone(), "a buffer's `count`");
+        }
+    }
+    for t in &effect.targets {
+        if let Some(p) = &t.size_param {
+            if effect.param(p).is_none() {
+                cx.error(t.span.clone(), format!("unknown size `{p}` of target `{}`", t.name)).hint = Some(
+                    "a size is \"output\", \"half\", \"quarter\", { divide = N }, [width, height] or an int parameter's name".into(),
+                );
+            } else {
+                cx.check_param_type(&effect, p, &[EffectParamType::Int], t.span.clone(), "a target's `size`");
+            }
         }
     }
     if cx.diags.is_empty() {
@@ -388,6 +405,8 @@ impl Cx {
             cube: false,
             persistent: false,
             history: false,
+            size_param: None,
+            repeat: false,
             output: false,
             fallback: Fallback::Black,
             span: span.clone(),
@@ -419,9 +438,16 @@ impl Cx {
                         ok = false;
                     }
                 }
-                "size" => match self.size(value, &field) {
-                    Some(s) => t.size = s,
-                    None => ok = false,
+                "size" => match value.get_ref() {
+                    // A name that is no size: an int parameter's square, checked with the params.
+                    DeValue::String(s) if !["output", "half", "quarter"].contains(&s.as_ref()) => {
+                        t.size_param = Some(s.to_string());
+                        t.size = TargetSize::Fixed(1, 1);
+                    }
+                    _ => match self.size(value, &field) {
+                        Some(s) => t.size = s,
+                        None => ok = false,
+                    },
                 },
                 "mips" => t.mips = self.positive(value, &field, 16).unwrap_or(1),
                 "layers" => t.layers = self.positive(value, &field, 2048).unwrap_or(1),
@@ -429,6 +455,15 @@ impl Cx {
                 "persistent" => t.persistent = self.boolean(value, &field).unwrap_or(false),
                 "history" => t.history = self.boolean(value, &field).unwrap_or(false),
                 "output" => t.output = self.boolean(value, &field).unwrap_or(false),
+                "address" => match self.string(value, &field).as_deref() {
+                    Some("clamp") => t.repeat = false,
+                    Some("repeat") => t.repeat = true,
+                    Some(other) => {
+                        self.error(value.span(), format!("unknown address mode `{other}`")).hint =
+                            Some("expected `clamp` (the default) or `repeat` (a map that tiles)".into());
+                    }
+                    None => {}
+                },
                 "fallback" => match self.string(value, &field).as_deref() {
                     Some("black") => t.fallback = Fallback::Black,
                     Some("white") => t.fallback = Fallback::White,
@@ -442,7 +477,18 @@ impl Cx {
                     key,
                     other,
                     &format!("`{what}`"),
-                    &["format", "size", "mips", "layers", "cube", "persistent", "history", "output", "fallback"],
+                    &[
+                        "format",
+                        "size",
+                        "mips",
+                        "layers",
+                        "cube",
+                        "persistent",
+                        "history",
+                        "output",
+                        "fallback",
+                        "address",
+                    ],
                 ),
             }
         }
@@ -652,7 +698,7 @@ impl Cx {
                 None
             }
         };
-        let mut allowed: Vec<&str> = vec!["name", "kind", "when", "reads", "writes", "params"];
+        let mut allowed: Vec<&str> = vec!["name", "kind", "when", "reads", "writes", "params", "optional"];
         let kind = match kind_name.as_str() {
             "scene" => {
                 allowed.extend(["material_pass", "view", "clear", "inputs"]);
@@ -694,7 +740,8 @@ impl Cx {
                 PassKind::Fullscreen { material: material(self)? }
             }
             "compute" => {
-                allowed.extend(["material", "threads", "inputs", "features"]);
+                allowed
+                    .extend(["material", "threads", "inputs", "features", "repeat", "loop", "args", "outputs", "swap"]);
                 let material = material(self)?;
                 let threads = match get("threads") {
                     Some(v) => self.threads(v, effect)?,
@@ -780,7 +827,7 @@ impl Cx {
             .into_iter()
             .map(|(r, s)| ResourceUse { binding: r.clone(), resource: r, clear: None, span: s })
             .collect();
-        if writes.is_empty() {
+        if writes.is_empty() && get("outputs").is_none() {
             self.error(span.clone(), format!("pass `{name}` writes nothing")).hint = Some(
                 "list the targets or buffers it writes in `writes`; a pass that writes nothing does nothing".into(),
             );
@@ -849,6 +896,85 @@ impl Cx {
                 }
             }
         }
+        let repeat = match get("repeat") {
+            Some(v) => match v.get_ref() {
+                DeValue::String(s) => self
+                    .check_param_type(effect, s, &[EffectParamType::Int], v.span(), "`repeat`")
+                    .then(|| Size::Param(s.to_string())),
+                _ => match integer_of(v) {
+                    Some(n) if (0..=1 << 16).contains(&n) => Some(Size::Fixed(n as u32)),
+                    _ => {
+                        self.wrong_type(v, "passes.repeat", "a count in [0, 65536] or an int parameter");
+                        None
+                    }
+                },
+            },
+            None => None,
+        };
+        let rounds = match get("loop") {
+            Some(v) => {
+                let p = self.string(v, "passes.loop")?;
+                self.check_param_type(effect, &p, &[EffectParamType::Int], v.span(), "`loop`").then_some(p)
+            }
+            None => None,
+        };
+        let mut args = Vec::new();
+        if let Some(v) = get("args") {
+            let items: Vec<&Value> = match v.get_ref() {
+                DeValue::Array(items) => items.iter().collect(),
+                _ => vec![v],
+            };
+            if items.len() > 4 {
+                self.error(v.span(), "`passes.args` holds at most four values (`dispatch.args`)");
+            }
+            for item in items.into_iter().take(4) {
+                match item.get_ref() {
+                    DeValue::String(s) => {
+                        if self.check_param_type(effect, s, &EffectParamType::ALL, item.span(), "`args`") {
+                            args.push(PassParam::Param(s.to_string()));
+                        }
+                    }
+                    _ => match number_of(item).filter(|x| x.is_finite()) {
+                        Some(x) => args.push(PassParam::Const(vec![x])),
+                        None => self.wrong_type(item, "passes.args", "a number or a parameter name"),
+                    },
+                }
+            }
+        }
+        let optional: Vec<String> = get("optional")
+            .map(|v| self.names(v, "passes.optional"))
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(r, _)| r)
+            .collect();
+        for o in &optional {
+            if !reads.iter().any(|r| r.resource == *o) {
+                self.error(span.clone(), format!("pass `{name}` lists `{o}` as optional but does not read it")).hint =
+                    Some("an optional resource is one of the pass's `reads` or `inputs`".into());
+            }
+        }
+        if let Some(v) = get("outputs") {
+            if let Some(t) = self.table(v, "passes.outputs") {
+                for (binding, res) in t.iter() {
+                    let Some(resource) = self.string(res, &format!("passes.outputs.{}", binding.get_ref())) else {
+                        continue;
+                    };
+                    let binding = binding.get_ref().to_string();
+                    match writes.iter_mut().find(|w| w.resource == resource && w.binding == w.resource) {
+                        Some(w) => w.binding = binding,
+                        None => writes.push(ResourceUse { resource, binding, clear: None, span: res.span() }),
+                    }
+                }
+            }
+        }
+        let swap: Vec<String> =
+            get("swap").map(|v| self.names(v, "passes.swap")).unwrap_or_default().into_iter().map(|(r, _)| r).collect();
+        for s in &swap {
+            if !writes.iter().any(|w| w.resource == *s) {
+                self.error(span.clone(), format!("pass `{name}` swaps `{s}`, which it does not write")).hint =
+                    Some("a pass swaps the history targets it writes (under `writes` or `outputs`)".into());
+            }
+        }
         let mut features = Vec::new();
         if let Some(v) = get("features") {
             if let Some(t) = self.table(v, "passes.features") {
@@ -865,7 +991,21 @@ impl Cx {
                 }
             }
         }
-        Some(EffectPass { name, kind, when, reads, writes, params, features, span })
+        Some(EffectPass {
+            name,
+            kind,
+            when,
+            reads,
+            writes,
+            params,
+            repeat,
+            rounds,
+            args,
+            swap,
+            optional,
+            features,
+            span,
+        })
     }
 
     fn threads(&mut self, v: &Value, effect: &Effect) -> Option<[Size; 2]> {

@@ -245,6 +245,8 @@ pub struct FrameRead {
     pub fallback: Fallback,
     /// `None` for a buffer.
     pub format: Option<TargetFormat>,
+    /// Sampled with wrapping coordinates.
+    pub repeat: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -256,6 +258,8 @@ pub struct FramePass {
     pub reads: Vec<FrameRead>,
     /// `(resource version, clear)`.
     pub writes: Vec<(usize, Option<[f32; 4]>)>,
+    /// The material binding each write feeds (a compute pass's storage), beside `writes`.
+    pub write_bindings: Vec<String>,
     pub culled: Option<Culled>,
 }
 
@@ -305,7 +309,18 @@ impl Frame {
             let what = match &pass.pass.kind {
                 PassKind::Scene { material_pass, view } => format!("scene {material_pass} from {}", view.name()),
                 PassKind::Fullscreen { material } => format!("fullscreen {material}"),
-                PassKind::Compute { material, .. } => format!("compute {material}"),
+                PassKind::Compute { material, .. } => {
+                    let mut w = format!("compute {material}");
+                    if let Some(r) = &pass.pass.rounds {
+                        w.push_str(&format!(" loop {r}"));
+                    }
+                    match &pass.pass.repeat {
+                        Some(Size::Fixed(n)) => w.push_str(&format!(" x{n}")),
+                        Some(Size::Param(p) | Size::Resource(p)) => w.push_str(&format!(" x{p}")),
+                        None => {}
+                    }
+                    w
+                }
                 PassKind::Particles { material, buffer } => format!("particles {material} of {buffer}"),
                 PassKind::Copy => "copy".to_owned(),
             };
@@ -327,7 +342,7 @@ impl Frame {
                 .collect();
             let _ = writeln!(
                 s,
-                "  {:>2}. {:<28} {:<34} reads [{}] writes [{}]",
+                "  {:>2}. {:<28} {:<40} reads [{}] writes [{}]",
                 n + 1,
                 pass.name,
                 what,
@@ -465,7 +480,8 @@ pub fn resolve(
             );
             continue;
         };
-        if let Some(r) = resolve_use(scene, effect, u, &mut diags) {
+        if let Some(mut r) = resolve_use(scene, effect, u, &mut diags) {
+            run_checks(scene, u, &mut r, &mut diags);
             resolved.push((order, r));
         }
     }
@@ -506,6 +522,15 @@ pub fn resolve(
                     )),
                 );
                 continue;
+            }
+            // A target sized by a parameter: a square of that many texels.
+            let mut t = t;
+            if let ResourceDecl::Target(target) = &mut t {
+                if let Some(p) = &target.size_param {
+                    let n = e.effect.params.iter().position(|x| x.name == *p).map_or(1.0, |i| e.values[i][0]);
+                    let n = n.clamp(1.0, 16384.0) as u32;
+                    target.size = TargetSize::Fixed(n, n);
+                }
             }
             declared.push(Declared { decl: t, effect: ei, current: None, versions: 0, skipped_writer: false });
         }
@@ -569,28 +594,49 @@ pub fn resolve(
             };
             for r in pass.reads.iter().chain(&drawn) {
                 let Some(di) = declared.iter().position(|d| d.decl.name() == r.resource) else {
-                    diags.push(unknown(effect, r));
+                    // An optional read of what no enabled effect declares: the material's default.
+                    if !pass.optional.contains(&r.resource) {
+                        diags.push(unknown(effect, r));
+                    }
                     continue;
                 };
+                if let (false, Some(t)) =
+                    (matches!(pass.kind, PassKind::Compute { .. }), declared[di].decl.target().filter(|t| t.history))
+                {
+                    diags.push(
+                        Diagnostic::at(
+                            &effect.file,
+                            r.span.clone(),
+                            format!(
+                                "pass `{}` samples `{}`, a history target: only compute passes bind its current image",
+                                pass.name, t.name
+                            ),
+                        )
+                        .with_label("a ping-pong pair")
+                        .with_hint(
+                            "have a compute pass write what the other passes sample into a target without `history`",
+                        ),
+                    );
+                    continue;
+                }
                 // A buffer is one resource from its first use on; a persistent one holds last
                 // frame's contents until a pass rewrites it, and one whose writer is disabled
                 // holds zeros.
                 let d = &declared[di];
-                if d.current.is_none() && (d.decl.persistent() || d.skipped_writer) {
-                    if let ResourceDecl::Buffer(_) = d.decl {
-                        let (bytes, elements) = sized(&declared[di]);
-                        let d = &mut declared[di];
-                        d.versions = 1;
-                        resources.push(FrameResource {
-                            name: d.decl.name().to_owned(),
-                            decl: d.decl.clone(),
-                            effect: d.effect,
-                            version: 1,
-                            bytes,
-                            elements,
-                        });
-                        d.current = Some(resources.len() - 1);
-                    }
+                let in_place = d.decl.buffer().is_some() || d.decl.target().is_some_and(|t| t.history);
+                if d.current.is_none() && (d.decl.persistent() || (in_place && d.skipped_writer)) {
+                    let (bytes, elements) = sized(&declared[di]);
+                    let d = &mut declared[di];
+                    d.versions = 1;
+                    resources.push(FrameResource {
+                        name: d.decl.name().to_owned(),
+                        decl: d.decl.clone(),
+                        effect: d.effect,
+                        version: 1,
+                        bytes,
+                        elements,
+                    });
+                    d.current = Some(resources.len() - 1);
                 }
                 let d = &declared[di];
                 if let (PassKind::Particles { buffer, .. }, ResourceDecl::Target(_)) = (&pass.kind, &d.decl) {
@@ -642,9 +688,11 @@ pub fn resolve(
                     resource: d.current,
                     fallback: d.decl.target().map_or(Fallback::Black, |t| t.fallback),
                     format: d.decl.format(),
+                    repeat: d.decl.target().is_some_and(|t| t.repeat),
                 });
             }
             let mut writes = Vec::new();
+            let mut write_bindings = Vec::new();
             for w in &pass.writes {
                 let Some(di) = declared.iter().position(|d| d.decl.name() == w.resource) else {
                     diags.push(unknown(effect, w));
@@ -676,8 +724,10 @@ pub fn resolve(
                 let (bytes, elements) = sized(&declared[di]);
                 let d = &mut declared[di];
                 let sampled = pass.reads.iter().any(|r| r.resource == w.resource);
-                let buffer = d.decl.buffer().is_some();
-                let new_version = d.current.is_none() || (sampled && !buffer);
+                // Buffers, history pairs and persistent targets are updated in place.
+                let in_place =
+                    d.decl.buffer().is_some() || d.decl.persistent() || d.decl.target().is_some_and(|t| t.history);
+                let new_version = d.current.is_none() || (sampled && !in_place);
                 if new_version {
                     d.versions += 1;
                     let base = d.decl.name();
@@ -695,6 +745,7 @@ pub fn resolve(
                     d.current = Some(resources.len() - 1);
                 }
                 writes.push((d.current.unwrap_or(0), w.clear));
+                write_bindings.push(w.binding.clone());
             }
             if let PassKind::Copy = pass.kind {
                 if let (Some(r), Some(w)) = (pass.reads.first(), pass.writes.first()) {
@@ -712,9 +763,6 @@ pub fn resolve(
                     }
                 }
             }
-            if let Some(m) = pass.kind.material() {
-                check_material(&mut diags, effect, pass, m, material);
-            }
             let culled = if !runs {
                 Some(Culled::Disabled(pass.when.clone().unwrap_or_default()))
             } else if let PassKind::Scene { material_pass, view } = &pass.kind {
@@ -728,6 +776,7 @@ pub fn resolve(
                 pass: pass.clone(),
                 reads,
                 writes,
+                write_bindings,
                 culled,
             });
         }
@@ -792,6 +841,17 @@ pub fn resolve(
         })
         .collect();
     let order = plan(&plan_passes, resources.len(), &[output]);
+    // The materials of the passes that run (a scene's pack holds only those; the library's
+    // every effect file is checked whole when it is loaded, `check_effect_materials`).
+    for &p in &order {
+        let pass = &passes[p];
+        if let Some(m) = pass.pass.kind.material() {
+            check_material(&mut diags, &effects[pass.effect].effect, &pass.pass, m, material);
+        }
+    }
+    if !diags.is_empty() {
+        return Err(diags);
+    }
     for (i, p) in passes.iter_mut().enumerate() {
         if p.culled.is_none() && !order.contains(&i) {
             p.culled = Some(Culled::Unused);
@@ -825,6 +885,18 @@ fn format_problem(kind: &PassKind, format: TargetFormat) -> Option<&'static str>
         }
         _ => None,
     }
+}
+
+/// Every pass of `effect` that runs a material: the library has it, of the pass's domain, with
+/// the axis values its `features` name.
+pub fn check_effect_materials(effect: &Effect, material: &dyn Fn(&str) -> Option<MaterialInfo>) -> Diagnostics {
+    let mut diags = Diagnostics::default();
+    for pass in &effect.passes {
+        if let Some(m) = pass.kind.material() {
+            check_material(&mut diags, effect, pass, m, material);
+        }
+    }
+    diags
 }
 
 fn check_material(
@@ -951,6 +1023,44 @@ fn check_budget(scene: &Scene, frame: &Frame) -> Result<(), Diagnostics> {
 /// `268435456 bytes (256.0 MiB)`: the scene's budget is given in MiB.
 fn bytes_and_mib(bytes: u64) -> String {
     format!("{bytes} bytes ({:.1} MiB)", bytes as f64 / f64::from(1 << 20))
+}
+
+/// The effect's named checks: each sets the parameters it provides (a scene may not override
+/// them), or refuses the scene.
+fn run_checks(scene: &Scene, u: &EffectUse, r: &mut ResolvedEffect, diags: &mut Diagnostics) {
+    for check in r.effect.checks.clone() {
+        let provided = crate::checks::outputs(&check);
+        let scene_sets = u
+            .params
+            .iter()
+            .map(|(n, _, s)| (n, s))
+            .chain(u.keys.iter().flat_map(|k| k.values.iter().map(|(n, _, s)| (n, s))));
+        for (name, span) in scene_sets {
+            if provided.contains(&name.as_str()) {
+                diags.push(
+                    Diagnostic::at(
+                        &scene.file,
+                        span.clone(),
+                        format!("`{}.{name}` is set by the effect's `{check}` check", r.effect.name),
+                    )
+                    .with_label("not the scene's to set")
+                    .with_hint(
+                        "the check derives it from the scene's settings (the [water] table for `wave_equation`)",
+                    ),
+                );
+            }
+        }
+        match crate::checks::run(&check, scene) {
+            Ok(values) => {
+                for (name, value) in values {
+                    if let Some(i) = r.effect.params.iter().position(|p| p.name == name) {
+                        r.values[i] = vec![value];
+                    }
+                }
+            }
+            Err(d) => diags.push(d),
+        }
+    }
 }
 
 /// One scene use of an effect: overrides and keyframes checked against its parameters.

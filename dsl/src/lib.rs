@@ -17,6 +17,7 @@
 
 pub mod build;
 pub mod cache;
+pub mod checks;
 pub mod codegen;
 pub mod compile;
 pub mod diagnostic;
@@ -34,6 +35,7 @@ pub mod prune;
 pub mod reach;
 pub mod scene;
 pub mod scene_parse;
+pub mod stability;
 pub mod structs;
 
 pub use diagnostic::{Diagnostic, Diagnostics, SourceFile};

@@ -6,12 +6,10 @@
 //! * each running `scene` pass binds, for every object that draws in it
 //!   ([`frame::object_draws_in`]), the object's material in the pass's material pass, with the
 //!   axis values [`frame::object_axis_choices`] gives (the runtime binds by the same two rules);
-//! * each running `fullscreen` or `compute` pass binds its material with each axis at its first
-//!   value;
-//! * the ripple simulation, which the runtime still drives itself, binds the compute materials
-//!   of [`ENGINE_PASSES`] when the scene enables the water effect. Each axis takes the values
-//!   the simulation picks from `[water]` (its integrator, the phases that integrator
-//!   dispatches, the state it keeps).
+//! * each running `fullscreen`, `compute` or `particles` pass binds its material with the axis
+//!   values of its `features`, each other axis at its first value (the water effect's passes
+//!   pick the integrator the scene's `[water]` names through the `when` parameters its
+//!   `wave_equation` check sets).
 
 use std::collections::BTreeMap;
 
@@ -25,60 +23,11 @@ use crate::pack::Pack;
 use crate::permutation::Permutation;
 use crate::scene::Scene;
 
-/// A pass of the engine's frame graph that binds a library material, the scene settings that
-/// enable it, and the axis values it binds. The runtime creates these passes from the same
-/// settings.
-#[derive(Debug, Clone, Copy)]
-pub struct EnginePass {
-    pub name: &'static str,
-    pub material: &'static str,
-    pub enabled: fn(&Scene) -> bool,
-    /// The values the pass binds on an axis (by name); `None` binds the axis's first value.
-    pub values: fn(&Scene, &str) -> Option<Vec<&'static str>>,
-}
-
-/// The ripple lattice's edge: the runtime's simulation mirrors it (`RippleDesc::toyshop`).
-pub const RIPPLE_BOUNDARY: &str = "reflective";
-
-fn ripple_seed_values(scene: &Scene, axis: &str) -> Option<Vec<&'static str>> {
-    let water = scene.ripple_water()?;
-    let state = if water.integrator.stores_previous_height() { "previous_height" } else { "velocity" };
-    (axis == "state").then(|| vec![state])
-}
-
-fn ripple_step_values(scene: &Scene, axis: &str) -> Option<Vec<&'static str>> {
-    let water = scene.ripple_water()?;
-    match axis {
-        "integrator" => Some(vec![water.integrator.axis_value()]),
-        "phase" => Some(water.integrator.phases().to_vec()),
-        "boundary" => Some(vec![RIPPLE_BOUNDARY]),
-        _ => None,
-    }
-}
-
-fn ripple_normal_values(_: &Scene, axis: &str) -> Option<Vec<&'static str>> {
-    (axis == "boundary").then(|| vec![RIPPLE_BOUNDARY])
-}
-
-fn ripples(scene: &Scene) -> bool {
-    scene.ripple_water().is_some()
-}
-
-/// The engine passes, in frame order.
-pub const ENGINE_PASSES: &[EnginePass] = &[
-    EnginePass { name: "ripple seed", material: "water_seed", enabled: ripples, values: ripple_seed_values },
-    EnginePass { name: "ripple step", material: "water_ripples", enabled: ripples, values: ripple_step_values },
-    EnginePass { name: "ripple normals", material: "water_normals", enabled: ripples, values: ripple_normal_values },
-];
-
-/// Why a permutation is in the set: an object in a pass, or an engine pass.
+/// Why a permutation is in the set: an object in a pass, or a pass of an effect.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Reason {
     Object {
         object: String,
-        pass: String,
-    },
-    Engine {
         pass: String,
     },
     /// A fullscreen or compute pass of an effect (`glow.kawase_0`).
@@ -91,7 +40,6 @@ impl Reason {
     pub fn describe(&self) -> String {
         match self {
             Reason::Object { object, pass } => format!("object `{object}` in pass {pass}"),
-            Reason::Engine { pass } => format!("engine pass {pass}"),
             Reason::Effect { pass } => format!("effect pass {pass}"),
         }
     }
@@ -242,55 +190,6 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
             }
         }
     }
-    for ep in ENGINE_PASSES.iter().filter(|p| (p.enabled)(scene)) {
-        let Some(mi) = find(ep.material) else {
-            diags.push(
-                Diagnostic::at(
-                    &scene.file,
-                    0..0,
-                    format!(
-                        "the scene enables the {} pass, whose material `{}` is not in the library",
-                        ep.name, ep.material
-                    ),
-                )
-                .with_hint("add the material to the library, or turn the effect off under [effects]"),
-            );
-            continue;
-        };
-        let m = &library.materials[mi];
-        let mut choices: Vec<Vec<usize>> = Vec::with_capacity(m.axes.len());
-        for axis in &m.axes {
-            let wanted = (ep.values)(scene, &axis.name).unwrap_or_default();
-            let mut values: Vec<usize> = Vec::new();
-            for v in &wanted {
-                match axis.values.iter().position(|x| x.as_text() == *v) {
-                    Some(i) => values.push(i),
-                    None => diags.push(
-                        Diagnostic::at(
-                            &scene.file,
-                            scene.water.as_ref().map_or(0..0, |w| w.span.clone()),
-                            format!(
-                                "the {} pass binds `{}` with {} = {v}, a value the material does not have",
-                                ep.name, m.name, axis.name
-                            ),
-                        )
-                        .with_hint("add the value to the material's axis, or change the scene's settings"),
-                    ),
-                }
-            }
-            choices.push(if values.is_empty() { vec![0] } else { values });
-        }
-        for &pass in &m.passes {
-            for values in product(&choices) {
-                let perm = Permutation { pass, values };
-                // The engine binds what the material builds: excluded combinations (a phase of
-                // another integrator) are not dispatched.
-                if !excluded(m, &perm) {
-                    add(mi, perm, Reason::Engine { pass: ep.name.into() });
-                }
-            }
-        }
-    }
     if !diags.is_empty() {
         return Err(diags);
     }
@@ -345,7 +244,7 @@ pub fn check_pack(scene: &Scene, library: &Library, pack: &Pack, pack_name: &str
                 Reason::Object { object, .. } => {
                     scene.objects.iter().find(|o| o.name == *object).map(|o| o.span.clone())
                 }
-                Reason::Engine { .. } | Reason::Effect { .. } => None,
+                Reason::Effect { .. } => None,
             })
             .unwrap_or(0..0);
         diags.push(

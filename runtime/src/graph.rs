@@ -40,16 +40,30 @@ pub struct TargetDesc {
     pub size: TargetSize,
     /// `Some(bytes)` for a storage buffer; then `format` and `size` are unused.
     pub buffer: Option<u64>,
+    /// An image kept from frame to frame: zero when created, each frame's first use sees what
+    /// the last frame left (buffers always are).
+    pub persistent: bool,
 }
 
 impl TargetDesc {
     pub fn new(name: impl Into<String>, format: vk::Format, size: TargetSize) -> Self {
-        Self { name: name.into(), format, size, buffer: None }
+        Self { name: name.into(), format, size, buffer: None, persistent: false }
+    }
+
+    /// The same target, kept from frame to frame.
+    pub fn persistent(self) -> Self {
+        Self { persistent: true, ..self }
     }
 
     /// A device-local storage buffer of `bytes`, zero when created.
     pub fn buffer(name: impl Into<String>, bytes: u64) -> Self {
-        Self { name: name.into(), format: vk::Format::UNDEFINED, size: TargetSize::Full, buffer: Some(bytes.max(4)) }
+        Self {
+            name: name.into(),
+            format: vk::Format::UNDEFINED,
+            size: TargetSize::Full,
+            buffer: Some(bytes.max(4)),
+            persistent: true,
+        }
     }
 
     pub fn extent(&self, output: vk::Extent2D) -> vk::Extent2D {
@@ -210,6 +224,9 @@ impl GraphBuilder {
                         vk::ImageUsageFlags::COLOR_ATTACHMENT
                     };
             }
+            if desc.persistent && !usage.is_empty() {
+                usage |= vk::ImageUsageFlags::TRANSFER_DST;
+            }
             images.push(if usage.is_empty() {
                 None
             } else {
@@ -218,17 +235,30 @@ impl GraphBuilder {
                 Some(Image::new(device, &desc.name, image_desc)?)
             });
         }
-        // Buffers start at zero: a persistent one's first frame reads zeros, not garbage.
+        // Buffers and persistent images start at zero: their first frame reads zeros.
         let created: Vec<&Buffer> = buffers.iter().flatten().collect();
-        if !created.is_empty() {
-            device.submit_and_wait("zero storage buffers", |rec| {
+        let kept: Vec<&Image> = self
+            .targets
+            .iter()
+            .zip(&images)
+            .filter(|(t, _)| t.persistent && !matches!(t.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT))
+            .filter_map(|(_, i)| i.as_ref())
+            .collect();
+        if !created.is_empty() || !kept.is_empty() {
+            device.submit_and_wait("zero persistent resources", |rec| {
                 for b in &created {
                     rec.fill_buffer(b, 0);
                 }
-                rec.memory_barrier(Access::TransferWrite, Access::ComputeShaderWrite);
+                for image in &kept {
+                    rec.transition(image, Access::Nothing, Access::TransferWrite);
+                    rec.clear_color_image(image);
+                }
                 Ok(())
             })?;
         }
+        // Where each persistent resource was left: after the clear, a transfer write.
+        let last =
+            self.targets.iter().map(|t| if t.persistent { Access::TransferWrite } else { Access::Nothing }).collect();
         Ok(FrameGraph {
             targets: self.targets,
             images,
@@ -236,6 +266,7 @@ impl GraphBuilder {
             passes: self.passes,
             order: plan.order,
             outputs: self.outputs,
+            last: std::cell::RefCell::new(last),
         })
     }
 }
@@ -307,6 +338,8 @@ pub struct FrameGraph {
     targets: Vec<TargetDesc>,
     images: Vec<Option<Image>>,
     buffers: Vec<Option<Buffer>>,
+    /// The access each persistent resource was left in by the last frame.
+    last: std::cell::RefCell<Vec<Access>>,
     passes: Vec<PassDecl>,
     order: Vec<PassId>,
     outputs: Vec<(TargetId, Access)>,
@@ -362,14 +395,10 @@ impl FrameGraph {
         if let Some(t) = timer.as_deref_mut() {
             t.reset(rec);
         }
-        // A buffer holds what the last frame's passes wrote (frames are waited for in turn).
-        let mut state: Vec<Access> = self
-            .targets
-            .iter()
-            .map(|t| if t.buffer.is_some() { Access::ComputeShaderWrite } else { Access::Nothing })
-            .collect();
+        // A persistent resource holds what the last frame left (frames are waited for in turn).
+        let mut state: Vec<Access> = self.last.borrow().clone();
         // Whether the target's last use wrote it: then even the same access needs a barrier.
-        let mut written: Vec<bool> = self.targets.iter().map(|t| t.buffer.is_some()).collect();
+        let mut written: Vec<bool> = self.targets.iter().map(|t| t.persistent).collect();
         for &pass_id in &self.order {
             let pass = &self.passes[pass_id.0];
             for u in pass.uses() {
@@ -403,7 +432,14 @@ impl FrameGraph {
             if let (Some(image), None) = (self.image(target), self.targets[target.0].buffer) {
                 if state[target.0] != access || written[target.0] {
                     rec.transition(image, state[target.0], access);
+                    state[target.0] = access;
                 }
+            }
+        }
+        let mut last = self.last.borrow_mut();
+        for (i, t) in self.targets.iter().enumerate() {
+            if t.persistent {
+                last[i] = state[i];
             }
         }
         Ok(())

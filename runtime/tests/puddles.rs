@@ -1,7 +1,8 @@
-//! The puddles' ripples in a render: a scene without ripples creates no simulation and no
-//! water images (its device memory shows it), the same scene with ripples creates exactly
-//! one; the ToyShop corner renders with its ripples on the validating device with no message
-//! and a finite lattice; and `keep_unused` allocates more memory without changing a pixel.
+//! The puddles' ripples in a render, run by the water effect's compute passes: a scene without
+//! ripples creates no simulation and no water images (its device memory shows it), the same
+//! scene with ripples creates exactly the effect's; the ToyShop corner renders with its ripples
+//! on the validating device with no message, they move the puddles, and two runs agree; and
+//! `keep_unused` allocates more memory without changing a pixel.
 
 mod common;
 mod support;
@@ -11,7 +12,6 @@ use std::sync::Arc;
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::{Scene, Water};
 use downpour_runtime::render::{render_on, RenderOptions, RenderOutput};
-use downpour_runtime::water::PuddleWater;
 
 fn committed_scene(name: &str) -> Scene {
     let path = support::repo_root().join("scenes").join(name).join("scene.toml");
@@ -46,49 +46,55 @@ fn only_a_scene_with_ripples_creates_the_simulation_and_its_images() {
     assert!(dry.ripple_water().is_none());
     let without = render(&pack, &dry, &options(1, [64, 36])).report;
     assert!(without.water.is_none(), "{:?}", without.water);
-    assert!(!without.passes.iter().any(|p| p.name == "ripples"), "a ripples timing without ripples");
+    assert!(!without.passes.iter().any(|p| p.name.starts_with("water.")), "a water pass without ripples");
 
     let mut wet = dry.clone();
     wet.effects.push(support::effect("water", &[]));
     wet.water = Some(Water { size: 128, ..Water::default() });
     let with = render(&pack, &wet, &options(1, [64, 36])).report;
     let water = with.water.as_ref().expect("a water report");
-    assert_eq!(water.images.len(), 6, "{:?}", water.images);
-    // Four rg32f lattices and an rgba8 normal map at least.
+    assert_eq!(water.images, ["ripple_state", "ripple_iterate", "ripple_normals"], "{:?}", water.images);
+    // Two ping-pong pairs of rg32f lattices and an rgba8 normal map.
     let lattice_bytes = 128 * 128 * (4 * 8 + 4);
-    assert!(water.bytes >= lattice_bytes, "the simulation added {} bytes", water.bytes);
+    assert_eq!(water.bytes, lattice_bytes, "the simulation's resources hold {} bytes", water.bytes);
     let grown = with.memory.total() - without.memory.total();
     assert!(grown >= lattice_bytes, "device memory grew by {grown} bytes with ripples");
-    assert!(with.passes.iter().any(|p| p.name == "ripples"));
+    let passes: Vec<&str> = with.passes.iter().map(|p| p.name.as_str()).collect();
+    for pass in ["water.rain_two_levels", "water.substeps", "water.normals"] {
+        assert!(passes.contains(&pass), "{pass} did not run: {passes:?}");
+    }
 }
 
+/// The ToyShop corner's ripples, run from the water effect's passes: the plan is the check's,
+/// the picture differs from the same corner without ripples (slightly: nothing reflects in the
+/// puddles yet), and two runs are byte-identical. `tests/custom_effects.rs` shows the normal
+/// map itself.
 #[test]
-fn the_toyshop_ripples_run_clean_and_stay_finite() {
+fn the_toyshop_ripples_run_clean_move_the_puddles_and_repeat() {
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = Arc::new(support::library_pack(dir.path()));
     let scene = committed_scene("toyshop");
-    let water = scene.ripple_water().expect("the toyshop has ripples").clone();
-    let out = render(&pack, &scene, &options(3, [160, 90]));
+    assert!(scene.ripple_water().is_some(), "the toyshop has ripples");
+    let out = render(&pack, &scene, &options(6, [160, 90]));
     let report = out.report.water.as_ref().expect("a water report");
     assert_eq!(report.integrator, "leapfrog");
     assert!(report.substeps >= 2, "{report:?}");
     assert!(report.growth <= 1.0 + 1e-12 && report.limit.is_some_and(|l| report.r <= l), "{report:?}");
     assert!(report.gpu_ms_median.is_finite() && report.gpu_ms_median >= 0.0);
-    assert_eq!(out.frames.len(), 3);
+    assert_eq!(out.frames.len(), 6);
 
-    // The same simulation, run for a second of rain on its own, keeps finite heights.
-    let device = common::validating_device();
-    let mut puddles = PuddleWater::new(&device, Arc::clone(&pack), &water, scene.rate).expect("the toyshop's plan");
-    for _ in 0..scene.rate as u32 {
-        puddles.frame(&device).expect("a ripple frame");
+    let again = render(&pack, &scene, &options(6, [160, 90]));
+    for (a, b) in out.frames.iter().zip(&again.frames) {
+        assert!(a.pixels == b.pixels, "two runs of the ripples differ");
     }
-    let (z, w) = puddles.simulation().read(&device).expect("read the lattice");
-    assert!(z.iter().chain(&w).all(|v| v.is_finite()), "non-finite heights");
-    assert!(z.iter().any(|v| *v != 0.0), "no drop reached the lattice");
-    let normals = puddles.simulation().read_normals(&device).expect("read the normals");
-    assert!(normals.chunks_exact(4).any(|n| n[..3] != [128, 128, 255]), "the normal map stayed flat");
-    drop(puddles);
-    common::finish(device);
+    // The puddles sample the ripple normals: the picture differs from the corner without them.
+    let mut dry = scene.clone();
+    dry.effects.retain(|e| e.name != "water");
+    let still = render(&pack, &dry, &options(6, [160, 90]));
+    let differing = |a: &[u8], b: &[u8]| a.chunks_exact(4).zip(b.chunks_exact(4)).filter(|(x, y)| x != y).count();
+    let last = out.frames.len() - 1;
+    let by_ripples = differing(&out.frames[last].pixels, &still.frames[last].pixels);
+    assert!(by_ripples > 0, "the ripples change no pixel of the puddles");
 }
 
 #[test]

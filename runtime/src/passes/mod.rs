@@ -18,7 +18,7 @@ use downpour_dsl::layout::{BindingDesc, Reflection};
 use crate::graph::{FrameGraph, TargetId};
 use crate::shaders::{MaterialPipeline, PipelineDesc, PipelineLibrary};
 use crate::vulkan::{
-    vk, Buffer, CommandRecorder, DescriptorPool, DescriptorWrite, Device, Image, Result, RuntimeError, Sampler,
+    vk, Access, Buffer, CommandRecorder, DescriptorPool, DescriptorWrite, Device, Image, Result, RuntimeError, Sampler,
 };
 
 /// What one binding is bound to.
@@ -77,31 +77,47 @@ pub struct Draw {
 /// One compute dispatch, ready to record.
 pub struct Dispatch {
     pub pipeline: PipelineDesc,
-    pub sets: Vec<(u32, vk::DescriptorSet)>,
+    /// The descriptor sets for each combination of the current images of the ping-pong pairs
+    /// it binds: entry `v` has pair `histories[j]` at image `(v >> j) & 1`.
+    pub variants: Vec<Vec<(u32, vk::DescriptorSet)>>,
+    /// The ping-pong pairs it binds, as indices into the renderer's [`Pairs`].
+    pub histories: Vec<usize>,
+    /// The pairs that swap after each dispatch.
+    pub swaps: Vec<usize>,
+    /// Dispatches in a row.
+    pub repeat: u32,
     /// Invocations in x and y; the groups are these over the kernel's local size.
     pub threads: [u32; 2],
     pub local_size: [u32; 3],
     /// Bytes of the kernel's push constants (`dispatch`), 0 when it has none.
     pub push_bytes: u32,
+    /// `dispatch.args` the effect gives; `(seconds, frame dt, 0, 0)` when `None`.
+    pub args: Option<[f32; 4]>,
 }
 
 impl Dispatch {
     /// The `dispatch` push constants of a compute pass: `size` = (threads x, threads y, frame
-    /// index, 0), `args` = (seconds, frame dt, 0, 0).
+    /// index, 0), `args` = the effect's, or (seconds, frame dt, 0, 0).
     pub fn constants(&self, frame_index: u32, time: f32, dt: f32) -> Vec<u8> {
         let size = [self.threads[0], self.threads[1], frame_index, 0];
         let mut bytes: Vec<u8> = size.iter().flat_map(|v| v.to_le_bytes()).collect();
-        bytes.extend([time, dt, 0.0, 0.0].iter().flat_map(|v| v.to_le_bytes()));
+        bytes.extend(self.args.unwrap_or([time, dt, 0.0, 0.0]).iter().flat_map(|v| v.to_le_bytes()));
         bytes.resize(self.push_bytes as usize, 0);
         bytes
     }
 }
 
-/// What a pass records: draws, dispatches or a copy between two graph targets.
+/// Which image of each ping-pong pair is current; kept from frame to frame.
+#[derive(Debug, Default)]
+pub struct Pairs(pub Vec<std::cell::Cell<u8>>);
+
+/// What a pass records: draws, dispatches, a copy between two graph targets, or rounds of a
+/// simulation's passes (each round the body in order).
 pub enum Work {
     Draw(Draw),
     Dispatch(Dispatch),
     Copy { from: TargetId, to: TargetId },
+    Rounds { count: u32, body: Vec<Work> },
 }
 
 /// The frame's clock, for the push constants of dispatches.
@@ -152,33 +168,62 @@ fn record_draw<'b>(
     Ok(())
 }
 
-/// Records a pass's work in order; `graph` gives the images of copies.
+/// What recording a pass's work needs beside the work: the graph (the images of copies), the
+/// ping-pong pairs and the frame's clock.
+pub struct Recording<'r> {
+    pub library: &'r PipelineLibrary,
+    pub graph: &'r FrameGraph,
+    pub pairs: &'r Pairs,
+    pub clock: Clock,
+}
+
+/// Records a pass's work in order.
 pub fn record_work<'b>(
     rec: &mut CommandRecorder,
-    library: &PipelineLibrary,
-    graph: &FrameGraph,
+    r: &Recording,
     work: &[Work],
-    clock: Clock,
-    mesh: impl Fn(usize) -> Option<&'b Buffer>,
+    mesh: &impl Fn(usize) -> Option<&'b Buffer>,
 ) -> Result<()> {
     for w in work {
         match w {
-            Work::Copy { from, to } => rec.copy_image(graph.require(*from)?, graph.require(*to)?),
-            Work::Draw(draw) => record_draw(rec, library, draw, &mesh)?,
-            Work::Dispatch(d) => {
-                let pipeline = pipeline_of(library, &d.pipeline)?;
-                rec.bind_pipeline(&pipeline.pipeline);
-                for &(number, set) in &d.sets {
-                    rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, number, set);
+            Work::Copy { from, to } => rec.copy_image(r.graph.require(*from)?, r.graph.require(*to)?),
+            Work::Draw(draw) => record_draw(rec, r.library, draw, mesh)?,
+            Work::Rounds { count, body } => {
+                for _ in 0..*count {
+                    record_work(rec, r, body, mesh)?;
                 }
-                if d.push_bytes > 0 {
-                    rec.push_constants(&pipeline.layout, &d.constants(clock.frame_index, clock.time, clock.dt));
-                }
-                let groups =
-                    [d.threads[0].div_ceil(d.local_size[0].max(1)), d.threads[1].div_ceil(d.local_size[1].max(1))];
-                if groups[0] > 0 && groups[1] > 0 {
-                    rec.dispatch(groups[0], groups[1], 1);
-                }
+            }
+            Work::Dispatch(d) => record_dispatch(rec, r, d)?,
+        }
+    }
+    Ok(())
+}
+
+fn record_dispatch(rec: &mut CommandRecorder, r: &Recording, d: &Dispatch) -> Result<()> {
+    let pipeline = pipeline_of(r.library, &d.pipeline)?;
+    let groups = [d.threads[0].div_ceil(d.local_size[0].max(1)), d.threads[1].div_ceil(d.local_size[1].max(1))];
+    let parity = |i: usize| r.pairs.0.get(i).map_or(0, std::cell::Cell::get);
+    rec.bind_pipeline(&pipeline.pipeline);
+    if d.push_bytes > 0 {
+        rec.push_constants(&pipeline.layout, &d.constants(r.clock.frame_index, r.clock.time, r.clock.dt));
+    }
+    for _ in 0..d.repeat {
+        let variant: usize = d.histories.iter().enumerate().map(|(j, &h)| usize::from(parity(h)) << j).sum();
+        let sets = d.variants.get(variant).ok_or_else(|| RuntimeError::InvalidDescription {
+            what: "dispatch",
+            reason: format!("no descriptor sets for ping-pong variant {variant}"),
+        })?;
+        for &(number, set) in sets {
+            rec.bind_descriptor_set(&pipeline.pipeline, &pipeline.layout, number, set);
+        }
+        if groups[0] > 0 && groups[1] > 0 {
+            rec.dispatch(groups[0], groups[1], 1);
+        }
+        // The next dispatch (of this pass, or the next in its round) reads what this one wrote.
+        rec.memory_barrier(Access::ComputeShaderWrite, Access::ComputeShaderWrite);
+        for &s in &d.swaps {
+            if let Some(p) = r.pairs.0.get(s) {
+                p.set(1 - p.get());
             }
         }
     }

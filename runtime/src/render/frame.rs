@@ -3,11 +3,10 @@
 //! back as opaque RGBA8.
 
 use super::setup::Renderer;
-use super::{RenderError, RIPPLES_PASS};
+use super::RenderError;
 use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
-use crate::passes::{record_work, Clock};
+use crate::passes::{record_work, Clock, Recording};
 use crate::vulkan::{Access, PassTiming, Rgba8Image};
-use crate::water::PuddleWater;
 
 impl Renderer<'_> {
     /// Renders frame `index` and returns its pixels and pass timings.
@@ -33,41 +32,29 @@ impl Renderer<'_> {
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
         self.update_params(time)?;
-        // The ripples first, in their own submission: the main pass samples what they wrote.
-        let ripples_ms = match self.water.as_mut() {
-            Some(water) => Some(water.frame(self.device)?),
-            None => None,
-        };
         let mut timer = self.timer.take();
         let display = self.graph.require(self.display)?;
         let this = &*self;
-        let ripple_map = this.water.as_ref().map(PuddleWater::normal_map);
         let recorded = self.device.submit_and_wait("frame", |rec| {
-            // The kernels keep the normal map in GENERAL; sampling wants it read-only.
-            if let Some(map) = ripple_map {
-                rec.transition(map, Access::ComputeShaderWrite, Access::FragmentShaderRead);
-            }
-            let clock = Clock { frame_index: index, time, dt: 1.0 / rate };
+            let recording = Recording {
+                library: &this.library,
+                graph: &this.graph,
+                pairs: &this.pairs,
+                clock: Clock { frame_index: index, time, dt: 1.0 / rate },
+            };
+            let mesh = |m: usize| this.meshes.get(m).map(|mesh| &mesh.buffer);
             this.graph.execute(rec, timer.as_mut(), |pass, rec| {
                 let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
-                record_work(rec, &this.library, &this.graph, work, clock, |m| {
-                    this.meshes.get(m).map(|mesh| &mesh.buffer)
-                })
+                record_work(rec, &recording, work, &mesh)
             })?;
-            if let Some(map) = ripple_map {
-                rec.transition(map, Access::FragmentShaderRead, Access::ComputeShaderWrite);
-            }
             rec.copy_image_to_buffer(display, &this.readback);
             rec.memory_barrier(Access::TransferWrite, Access::HostRead);
             Ok(())
         });
-        let mut timings = match (&recorded, &timer) {
+        let timings = match (&recorded, &timer) {
             (Ok(()), Some(t)) => t.read()?,
             _ => Vec::new(),
         };
-        if let (Some(ms), Some(_)) = (ripples_ms, &timer) {
-            timings.insert(0, PassTiming { name: RIPPLES_PASS.to_owned(), milliseconds: ms });
-        }
         self.timer = timer;
         recorded?;
         self.device.next_frame()?;

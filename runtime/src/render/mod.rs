@@ -31,9 +31,6 @@ use crate::vulkan::{Device, DeviceOptions, Rgba8Image, RuntimeError};
 use report::median;
 use setup::Renderer;
 
-/// The name of the ripple simulation's timing among the passes.
-pub const RIPPLES_PASS: &str = "ripples";
-
 /// The chapter's device-memory budget for the whole demo.
 pub const MEMORY_BUDGET_BYTES: u64 = 256 << 20;
 
@@ -52,8 +49,6 @@ pub enum RenderError {
     MissingPostMaterial { material: String, pass: String },
     #[error("object `{object}`: {reason}")]
     Object { object: String, span: Range<usize>, reason: String },
-    #[error("the scene's [water] cannot run at {rate} frames per second: {source}")]
-    Water { source: crate::water::StabilityError, rate: f32, span: Range<usize> },
     #[error("{0}")]
     Scene(String),
     /// Problems in the scene's effects or the effect files, each at its file's line.
@@ -77,10 +72,9 @@ impl RenderError {
     /// Where in the scene file the problem is, when it belongs to an object.
     pub fn span(&self) -> Option<Range<usize>> {
         match self {
-            Self::UnknownMaterial { span, .. }
-            | Self::MissingPermutation { span, .. }
-            | Self::Object { span, .. }
-            | Self::Water { span, .. } => Some(span.clone()),
+            Self::UnknownMaterial { span, .. } | Self::MissingPermutation { span, .. } | Self::Object { span, .. } => {
+                Some(span.clone())
+            }
             _ => None,
         }
     }
@@ -89,11 +83,6 @@ impl RenderError {
         match self {
             Self::MissingPermutation { .. } | Self::MissingPostMaterial { .. } | Self::UnknownMaterial { .. } => Some(
                 "rebuild the pack from a library that has it (`downpour build`), or change the object's features"
-                    .to_owned(),
-            ),
-            Self::Water { .. } => Some(
-                "lower `wave_speed`, raise `spacing` or `scene.rate`, or use `crank_nicolson`; \
-                 the runtime never runs an unstable lattice"
                     .to_owned(),
             ),
             _ => None,
@@ -175,22 +164,37 @@ pub fn render_on(
         cache.save(path)?;
     }
     let info = device.info();
-    let water = renderer.water.as_ref().map(|w| {
-        let plan = w.plan_taken();
-        let (bytes, images) = renderer.water_memory.clone().unwrap_or_default();
-        let ms: Vec<f64> = gpu.iter().find(|(n, _)| n == RIPPLES_PASS).map(|(_, v)| v.clone()).unwrap_or_default();
+    // The ripples' plan and cost: the passes of the effect that runs the wave-equation check.
+    let water = renderer.water.as_ref().map(|(water, request, plan)| {
+        let effects: Vec<usize> = (0..renderer.frame.effects.len())
+            .filter(|&e| renderer.frame.effects[e].effect.checks.iter().any(|c| c == "wave_equation"))
+            .collect();
+        let names: Vec<String> =
+            effects.iter().map(|&e| format!("{}.", renderer.frame.effects[e].effect.name)).collect();
+        let frames_timed = gpu.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
+        let ms: Vec<f64> = (0..frames_timed)
+            .map(|f| {
+                gpu.iter()
+                    .filter(|(n, _)| names.iter().any(|p| n.starts_with(p.as_str())))
+                    .filter_map(|(_, v)| v.get(f))
+                    .sum()
+            })
+            .collect();
+        let live: Vec<usize> = (0..renderer.frame.resources.len())
+            .filter(|&r| renderer.frame.live(r) && effects.contains(&renderer.frame.resources[r].effect))
+            .collect();
         WaterReport {
             integrator: plan.integrator.to_string(),
-            size: w.simulation().desc().width,
-            frame_r: w.request().courant(),
+            size: water.size,
+            frame_r: request.courant(),
             r: plan.r,
             limit: plan.limit,
             growth: plan.growth,
             substeps: plan.substeps,
             sub_dt: plan.sub_dt,
             gpu_ms_median: median(&ms),
-            bytes,
-            images: images.iter().map(|s| s.to_string()).collect(),
+            bytes: live.iter().map(|&r| renderer.frame.resources[r].bytes).sum(),
+            images: live.iter().map(|&r| renderer.frame.resources[r].name.clone()).collect(),
         }
     });
     let report = RenderReport {
@@ -216,6 +220,7 @@ pub fn render_on(
         effect_memory: renderer.frame.memory_by_effect(),
         pipelines: renderer.library.pipeline_count(),
         validation_messages: device.validation_messages().len(),
+        validation: device.validation_messages().iter().take(8).map(|m| m.to_string()).collect(),
         files,
         water,
     };

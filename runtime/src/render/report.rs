@@ -59,6 +59,8 @@ pub struct RenderReport {
     pub effect_memory: Vec<(String, u64)>,
     pub pipelines: usize,
     pub validation_messages: usize,
+    /// The first few of them, as the layer wrote them.
+    pub validation: Vec<String>,
     pub files: Vec<PathBuf>,
     /// The ripple simulation, when the scene runs one.
     pub water: Option<WaterReport>,

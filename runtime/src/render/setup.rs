@@ -23,13 +23,14 @@ use crate::frame_data::{self, ROTATION_TEXTURE_SIZE};
 use crate::graph::{FrameGraph, GraphBuilder, PassDecl, PassId, TargetDesc, TargetId, TargetSize};
 use crate::math::{Mat4, Vec3};
 use crate::passes::scene::{self as scene_pass, material_info};
-use crate::passes::{allocate_sets, Bound, Dispatch, Draw, Work};
+use crate::passes::{allocate_sets, Bound, Dispatch, Draw, Pairs, Work};
 use crate::scene_gpu::{self, GpuMesh, MeshData, TextureCache, TextureEncoding};
 use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
 };
-use crate::water::{LatticeImages, PuddleWater, WaterError};
+use downpour_dsl::scene::Water;
+use downpour_dsl::stability::{StepPlan, StepRequest};
 
 /// Samplers every pass shares.
 struct Samplers {
@@ -70,16 +71,15 @@ pub(super) struct Renderer<'a> {
     pub(super) timer: Option<GpuTimer>,
     pub(super) readback: Buffer,
     pub(super) display: TargetId,
-    /// The puddles' ripple simulation, when the scene runs one.
-    pub(super) water: Option<PuddleWater>,
-    /// What the simulation added to device memory, and its images' names.
-    pub(super) water_memory: Option<(u64, Vec<&'static str>)>,
+    /// Which image of each ping-pong pair is current, from frame to frame.
+    pub(super) pairs: Pairs,
+    /// The ripple lattice's settings, request and plan, when an effect runs the
+    /// `wave_equation` check.
+    pub(super) water: Option<(Water, StepRequest, StepPlan)>,
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
     _fixed: Vec<Image>,
     _particle_draw: Buffer,
-    /// The lattice a render keeping unused resources allocates for a scene without ripples.
-    _unused_water: Option<LatticeImages>,
     _samplers: Samplers,
     _pool: DescriptorPool,
 }
@@ -163,8 +163,6 @@ fn material_pass_of(kind: &PassKind) -> Option<(&str, &'static str, &'static str
 /// A compute pass's invocations in x and y: numbers, `int` parameters of its effect, or the
 /// size of a resource (a target's texels, a buffer's elements).
 fn dispatch_size(frame: &Frame, pass: usize, threads: &[Size; 2]) -> [u32; 2] {
-    let fp = &frame.passes[pass];
-    let effect = &frame.effects[fp.effect];
     let resource = |name: &str| -> [u32; 2] {
         match frame.resources.iter().find(|r| r.decl.name() == name) {
             Some(r) => match &r.decl {
@@ -176,15 +174,24 @@ fn dispatch_size(frame: &Frame, pass: usize, threads: &[Size; 2]) -> [u32; 2] {
     };
     let one = |size: &Size, axis: usize| -> u32 {
         match size {
-            Size::Fixed(n) => *n,
-            Size::Param(p) => effect.value(p, 0.0).and_then(|v| v.first().copied()).map_or(0, |v| v.max(0.0) as u32),
             Size::Resource(r) => resource(r)[axis],
+            other => size_value(frame, pass, other),
         }
     };
     match threads {
         // A resource's name alone: its whole size.
         [Size::Resource(r), Size::Fixed(0)] => resource(r),
         [x, y] => [one(x, 0), one(y, 1)],
+    }
+}
+
+/// A count of a pass: a number, or an `int` parameter of its effect (its value before keyframes).
+fn size_value(frame: &Frame, pass: usize, size: &Size) -> u32 {
+    let effect = &frame.effects[frame.passes[pass].effect];
+    match size {
+        Size::Fixed(n) => *n,
+        Size::Param(p) => effect.value(p, 0.0).and_then(|v| v.first().copied()).map_or(0, |v| v.max(0.0) as u32),
+        Size::Resource(_) => 0,
     }
 }
 
@@ -264,31 +271,39 @@ impl<'a> Renderer<'a> {
             }
         }
 
-        // The ripple plan before anything is created: an unstable [water] is the author's to fix.
-        let rate = if scene.rate > 0.0 { scene.rate } else { 24.0 };
-        if let Some(water) = scene.ripple_water() {
-            PuddleWater::plan(water, rate).map_err(|source| RenderError::Water {
-                source,
-                rate,
-                span: water.span.clone(),
-            })?;
-        }
-
         // The graph: the live resource versions as targets, the running passes in frame order.
         let mut builder = GraphBuilder::new(extent);
         if options.keep_unused {
             builder.keep_unused();
         }
         let mut targets: Vec<Option<TargetId>> = Vec::with_capacity(frame.resources.len());
+        // The second image of each ping-pong pair, and the pair's index.
+        let mut second: HashMap<usize, TargetId> = HashMap::new();
+        let mut pair_of: HashMap<usize, usize> = HashMap::new();
         for (i, r) in frame.resources.iter().enumerate() {
-            targets.push((frame.live(i) || options.keep_unused).then(|| {
-                builder.target(match &r.decl {
-                    ResourceDecl::Target(t) => {
-                        TargetDesc::new(r.name.clone(), target_format(t.format), graph_size(t.size))
+            if !(frame.live(i) || options.keep_unused) {
+                targets.push(None);
+                continue;
+            }
+            targets.push(Some(builder.target(match &r.decl {
+                ResourceDecl::Target(t) => {
+                    let desc = TargetDesc::new(r.name.clone(), target_format(t.format), graph_size(t.size));
+                    if t.persistent {
+                        desc.persistent()
+                    } else {
+                        desc
                     }
-                    ResourceDecl::Buffer(_) => TargetDesc::buffer(r.name.clone(), r.bytes),
-                })
-            }));
+                }
+                ResourceDecl::Buffer(_) => TargetDesc::buffer(r.name.clone(), r.bytes),
+            })));
+            if let ResourceDecl::Target(t) = &r.decl {
+                if t.history {
+                    let desc =
+                        TargetDesc::new(format!("{} (pair)", r.name), target_format(t.format), graph_size(t.size));
+                    second.insert(i, builder.target(if t.persistent { desc.persistent() } else { desc }));
+                    pair_of.insert(i, pair_of.len());
+                }
+            }
         }
         if options.keep_unused {
             // As if every effect of the pack were on: their other targets are created too.
@@ -301,8 +316,31 @@ impl<'a> Renderer<'a> {
             }
         }
         let target = |r: usize| targets[r].ok_or_else(|| RenderError::Scene(format!("resource {r} was not declared")));
+        // Both images of a resource: one, or a ping-pong pair's two.
+        let images_of = |r: usize| -> Result<Vec<TargetId>, RenderError> {
+            Ok(std::iter::once(target(r)?).chain(second.get(&r).copied()).collect())
+        };
         let mut graph_pass: HashMap<usize, PassId> = HashMap::new();
         let mut copies: Vec<(usize, TargetId, TargetId)> = Vec::new();
+        // Consecutive compute passes of one effect that loop over one parameter share a graph
+        // pass: their rounds interleave. `(first pass, parameter)` of each such group.
+        let mut rounds_of: HashMap<PassId, (usize, String)> = HashMap::new();
+        let mut previous: Option<(usize, String, PassId)> = None;
+        let mut pending: Option<(PassDecl, usize, String)> = None;
+        let mut members: Vec<usize> = Vec::new();
+        let flush = |builder: &mut GraphBuilder,
+                     pending: &mut Option<(PassDecl, usize, String)>,
+                     members: &mut Vec<usize>,
+                     graph_pass: &mut HashMap<usize, PassId>,
+                     rounds_of: &mut HashMap<PassId, (usize, String)>| {
+            if let Some((decl, first, param)) = pending.take() {
+                let id = builder.pass(decl);
+                for m in members.drain(..) {
+                    graph_pass.insert(m, id);
+                }
+                rounds_of.insert(id, (first, param));
+            }
+        };
         for &p in &frame.order {
             let fp = &frame.passes[p];
             let mut decl = PassDecl::new(fp.name.clone());
@@ -315,55 +353,87 @@ impl<'a> Renderer<'a> {
                     decl = decl.copy_from(target(from)?).copy_to(target(to)?);
                     copies.push((p, target(from)?, target(to)?));
                 }
+                flush(&mut builder, &mut pending, &mut members, &mut graph_pass, &mut rounds_of);
                 graph_pass.insert(p, builder.pass(decl));
                 continue;
             }
-            for r in fp.reads.iter().filter_map(|r| r.resource) {
-                let buffer = frame.resources[r].decl.buffer().is_some();
-                // A compute pass that reads and writes a buffer updates it in place: one use.
-                if compute && fp.writes.iter().any(|(w, _)| *w == r) {
-                    continue;
-                }
-                let access = match (&fp.pass.kind, buffer) {
-                    (PassKind::Compute { .. }, _) => Access::ComputeShaderRead,
-                    (PassKind::Particles { .. }, true) => Access::VertexShaderRead,
-                    _ => Access::FragmentShaderRead,
-                };
-                decl = decl.read(target(r)?, access);
-            }
+            // How the pass's material binds each input (a compute kernel loads storage images).
+            let storage_binding = |binding: &str| -> bool {
+                pass_keys.get(&p).and_then(|k| library.permutation(*k)).is_some_and(|e| {
+                    library
+                        .reflection(e.layout)
+                        .bindings
+                        .iter()
+                        .any(|b| b.name == binding && b.kind == BindingKind::StorageImage)
+                })
+            };
+            let mut used: Vec<TargetId> = Vec::new();
             for &(r, clear) in &fp.writes {
-                decl = match frame.resources[r].decl.format() {
-                    _ if compute => decl.storage(target(r)?),
-                    Some(f) if f.is_depth() => decl.depth(target(r)?, clear.map(|c| c[0])),
-                    _ => decl.color(target(r)?, clear),
-                };
+                for t in images_of(r)? {
+                    if used.contains(&t) {
+                        continue;
+                    }
+                    used.push(t);
+                    decl = match frame.resources[r].decl.format() {
+                        _ if compute => decl.storage(t),
+                        Some(f) if f.is_depth() => decl.depth(t, clear.map(|c| c[0])),
+                        _ => decl.color(t, clear),
+                    };
+                }
             }
-            graph_pass.insert(p, builder.pass(decl));
+            for read in &fp.reads {
+                let Some(r) = read.resource else { continue };
+                let buffer = frame.resources[r].decl.buffer().is_some();
+                for t in images_of(r)? {
+                    if used.contains(&t) {
+                        continue;
+                    }
+                    used.push(t);
+                    decl = match (&fp.pass.kind, buffer) {
+                        (PassKind::Compute { .. }, false) if storage_binding(&read.binding) => decl.storage(t),
+                        (PassKind::Compute { .. }, _) => decl.read(t, Access::ComputeShaderRead),
+                        (PassKind::Particles { .. }, true) => decl.read(t, Access::VertexShaderRead),
+                        _ => decl.read(t, Access::FragmentShaderRead),
+                    };
+                }
+            }
+            let rounds = fp.pass.rounds.clone().filter(|_| compute);
+            match (rounds, &mut pending) {
+                (Some(param), Some((group, _, current)))
+                    if *current == param && previous.as_ref().is_some_and(|(e, _, _)| *e == fp.effect) =>
+                {
+                    for u in decl.reads.into_iter() {
+                        if !group.reads.iter().chain(&group.writes).any(|g| g.target == u.target) {
+                            group.reads.push(u);
+                        }
+                    }
+                    for u in decl.writes.into_iter() {
+                        if !group.writes.iter().any(|g| g.target == u.target) {
+                            group.reads.retain(|g| g.target != u.target);
+                            group.writes.push(u);
+                        }
+                    }
+                    members.push(p);
+                }
+                (Some(param), _) => {
+                    flush(&mut builder, &mut pending, &mut members, &mut graph_pass, &mut rounds_of);
+                    let effect = &frame.effects[fp.effect].effect.name;
+                    decl.name = format!("{effect}.{param}");
+                    pending = Some((decl, p, param.clone()));
+                    members.push(p);
+                    previous = Some((fp.effect, param, PassId(usize::MAX)));
+                }
+                (None, _) => {
+                    flush(&mut builder, &mut pending, &mut members, &mut graph_pass, &mut rounds_of);
+                    previous = None;
+                    graph_pass.insert(p, builder.pass(decl));
+                }
+            }
         }
+        flush(&mut builder, &mut pending, &mut members, &mut graph_pass, &mut rounds_of);
         let display = target(frame.output)?;
         builder.output(display, Access::TransferRead);
         let graph = builder.build(device)?;
-
-        let before = device.memory_usage().total();
-        let water = match scene.ripple_water() {
-            Some(settings) => {
-                Some(PuddleWater::new(device, Arc::clone(&pack), settings, rate).map_err(|e| match e {
-                    WaterError::Stability(source) => RenderError::Water { source, rate, span: settings.span.clone() },
-                    WaterError::Runtime(e) => RenderError::Device(e),
-                })?)
-            }
-            None => None,
-        };
-        let unused_water = match (&water, options.keep_unused) {
-            (None, true) => {
-                let settings = scene.water.clone().unwrap_or_default();
-                Some(LatticeImages::new(device, PuddleWater::desc(&settings, rate))?)
-            }
-            _ => None,
-        };
-        let water_memory = water
-            .as_ref()
-            .map(|w| (device.memory_usage().total().saturating_sub(before), w.simulation().image_names()));
 
         // Meshes of the objects that draw, once per file.
         let drawn: Vec<usize> = {
@@ -602,10 +672,23 @@ impl<'a> Renderer<'a> {
             }
         }
 
-        // Descriptor sets.
-        let set_count = planned.len() as u32 * 3 + 4;
+        // Descriptor sets: per draw, and per dispatch one for each combination of the current
+        // images of the ping-pong pairs it binds.
+        let variants_of = |p: usize| -> Vec<usize> {
+            let fp = &frame.passes[p];
+            let mut pairs: Vec<usize> = fp
+                .reads
+                .iter()
+                .filter_map(|r| r.resource)
+                .chain(fp.writes.iter().map(|(w, _)| *w))
+                .filter(|r| pair_of.contains_key(r))
+                .collect();
+            pairs.sort_unstable();
+            pairs.dedup();
+            pairs
+        };
+        let set_count: u32 = planned.iter().map(|pl| 3 << variants_of(pl.pass).len()).sum::<u32>() + 4;
         let mut pool = DescriptorPool::new(device, set_count, set_count * 8)?;
-        let ripple_map = water.as_ref().map(PuddleWater::normal_map);
         let image_of = |r: Option<usize>| -> Option<&Image> { r.and_then(|r| targets[r]).and_then(|t| graph.image(t)) };
         let mut work: HashMap<PassId, Vec<Work>> = HashMap::new();
         for &(p, from, to) in &copies {
@@ -624,74 +707,94 @@ impl<'a> Renderer<'a> {
             let reflection = library.reflection(entry.layout).clone();
             let from_light = matches!(fp.pass.kind, PassKind::Scene { view: View::ShadowLight, .. });
             let globals = if from_light { &shadow_globals } else { &camera_globals };
-            // What a pass read feeds a binding: the target's current version, or its fallback.
-            let read = |b: &BindingDesc| -> Option<Bound> {
-                // What a compute pass writes is bound by the resource's name: storage.
-                if matches!(b.kind, BindingKind::StorageBuffer | BindingKind::StorageImage) {
-                    let written = fp.writes.iter().map(|(r, _)| *r).find(|&r| frame.resources[r].decl.name() == b.name);
-                    let read = fp.reads.iter().find(|r| r.binding == b.name).and_then(|r| r.resource);
-                    let t = written.or(read).and_then(|r| targets[r])?;
-                    return match b.kind {
-                        BindingKind::StorageBuffer => graph.buffer(t).map(Bound::Storage),
-                        _ => graph.image(t).map(Bound::StorageImage),
-                    };
-                }
-                let r = fp.reads.iter().find(|r| r.binding == b.name)?;
-                Some(match (image_of(r.resource), b.kind) {
-                    (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
-                    (Some(image), _) => Bound::Texture(image, &samplers.target),
-                    (None, BindingKind::ShadowSampler) => Bound::Texture(&no_shadow, &samplers.shadow),
-                    (None, _) => {
-                        let t = if r.fallback == Fallback::White { white } else { black };
-                        Bound::Texture(textures.image(t), &samplers.target)
+            let pairs = variants_of(pl.pass);
+            let mut variants = Vec::with_capacity(1 << pairs.len());
+            for variant in 0..1usize << pairs.len() {
+                // The image of resource `r` a binding gets: a pair's current one for a read, the
+                // other for a write.
+                let image_for = |r: usize, write: bool| -> Option<TargetId> {
+                    match pairs.iter().position(|&x| x == r) {
+                        Some(j) => {
+                            let current = (variant >> j) & 1;
+                            let ids = [targets[r]?, *second.get(&r)?];
+                            Some(ids[if write { 1 - current } else { current }])
+                        }
+                        None => targets[r],
                     }
-                })
-            };
-            let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
-                if let Some(bound) = read(b) {
-                    if b.kind == BindingKind::ShadowSampler
-                        && fp.reads.iter().any(|r| r.binding == b.name && !r.format.is_some_and(TargetFormat::is_depth))
-                    {
-                        return Err(RenderError::Scene(format!(
-                            "pass `{}` feeds `{}`, a depth-compare binding, with a colour target",
-                            fp.name, b.name
-                        )));
+                };
+                // What a pass read feeds a binding: the target's current version, or its fallback.
+                let read = |b: &BindingDesc| -> Option<Bound> {
+                    // Storage is bound by name: what the pass reads under it, else what it writes.
+                    if matches!(b.kind, BindingKind::StorageBuffer | BindingKind::StorageImage) {
+                        let read = fp.reads.iter().find(|r| r.binding == b.name).and_then(|r| r.resource);
+                        let written = fp.write_bindings.iter().position(|w| *w == b.name).map(|i| fp.writes[i].0);
+                        let t = match (read, written) {
+                            (Some(r), _) => image_for(r, false),
+                            (None, Some(w)) => image_for(w, true),
+                            _ => None,
+                        }?;
+                        return match b.kind {
+                            BindingKind::StorageBuffer => graph.buffer(t).map(Bound::Storage),
+                            _ => graph.image(t).map(Bound::StorageImage),
+                        };
                     }
-                    return Ok(bound);
-                }
-                // The puddles sample the one ripple simulation, whatever the default says.
-                if let (1, BindingKind::CombinedImageSampler, "ripple_normals", Some(map)) =
-                    (b.set, b.kind, b.name.as_str(), ripple_map)
-                {
-                    return Ok(Bound::Texture(map, &samplers.material));
-                }
-                let params_at = pl.object.map_or(pl.params_at, |o| object_buffers[&o].0);
-                Ok::<_, RenderError>(match (b.set, b.kind, b.name.as_str()) {
-                    (0, BindingKind::UniformBuffer, _) => Bound::Uniform(globals),
-                    // A shadow map no pass read feeds: nothing is shadowed.
-                    (0, BindingKind::ShadowSampler, _) => Bound::Texture(&no_shadow, &samplers.shadow),
-                    (0, _, "shadow_rotation") => Bound::Texture(&rotation, &samplers.rotation),
-                    (0, BindingKind::CombinedImageSampler, _) => {
-                        Bound::Texture(textures.image(black), &samplers.target)
+                    let r = fp.reads.iter().find(|r| r.binding == b.name)?;
+                    let sampler = if r.repeat { &samplers.material } else { &samplers.target };
+                    Some(match (image_of(r.resource), b.kind) {
+                        (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
+                        (Some(image), _) => Bound::Texture(image, sampler),
+                        (None, BindingKind::ShadowSampler) => Bound::Texture(&no_shadow, &samplers.shadow),
+                        (None, _) => {
+                            let t = if r.fallback == Fallback::White { white } else { black };
+                            Bound::Texture(textures.image(t), &samplers.target)
+                        }
+                    })
+                };
+                let sets = allocate_sets(device, &mut pool, pipeline, &reflection, |b: &BindingDesc| {
+                    if let Some(bound) = read(b) {
+                        if b.kind == BindingKind::ShadowSampler
+                            && fp
+                                .reads
+                                .iter()
+                                .any(|r| r.binding == b.name && !r.format.is_some_and(TargetFormat::is_depth))
+                        {
+                            return Err(RenderError::Scene(format!(
+                                "pass `{}` feeds `{}`, a depth-compare binding, with a colour target",
+                                fp.name, b.name
+                            )));
+                        }
+                        return Ok(bound);
                     }
-                    (1, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[params_at]),
-                    (2, BindingKind::UniformBuffer, _) => match (pl.object, &fp.pass.kind) {
-                        (Some(o), _) => Bound::Uniform(&buffers[object_buffers[&o].1]),
-                        // Particles are in world space already.
-                        (None, PassKind::Particles { .. }) => Bound::Uniform(&particle_draw),
+                    let params_at = pl.object.map_or(pl.params_at, |o| object_buffers[&o].0);
+                    Ok::<_, RenderError>(match (b.set, b.kind, b.name.as_str()) {
+                        (0, BindingKind::UniformBuffer, _) => Bound::Uniform(globals),
+                        // A shadow map no pass read feeds: nothing is shadowed.
+                        (0, BindingKind::ShadowSampler, _) => Bound::Texture(&no_shadow, &samplers.shadow),
+                        (0, _, "shadow_rotation") => Bound::Texture(&rotation, &samplers.rotation),
+                        (0, BindingKind::CombinedImageSampler, _) => {
+                            Bound::Texture(textures.image(black), &samplers.target)
+                        }
+                        (1, BindingKind::UniformBuffer, _) => Bound::Uniform(&buffers[params_at]),
+                        (2, BindingKind::UniformBuffer, _) => match (pl.object, &fp.pass.kind) {
+                            (Some(o), _) => Bound::Uniform(&buffers[object_buffers[&o].1]),
+                            // Particles are in world space already.
+                            (None, PassKind::Particles { .. }) => Bound::Uniform(&particle_draw),
+                            _ => return Err(unsupported(&owner, b)),
+                        },
+                        (2, BindingKind::CombinedImageSampler, "lightmap") => match pl.textures.get("lightmap") {
+                            Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
+                            None => return Err(unsupported(&owner, b)),
+                        },
+                        (_, BindingKind::CombinedImageSampler, name) => match pl.textures.get(name) {
+                            Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
+                            None => return Err(unsupported(&owner, b)),
+                        },
                         _ => return Err(unsupported(&owner, b)),
-                    },
-                    (2, BindingKind::CombinedImageSampler, "lightmap") => match pl.textures.get("lightmap") {
-                        Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
-                        None => return Err(unsupported(&owner, b)),
-                    },
-                    (_, BindingKind::CombinedImageSampler, name) => match pl.textures.get(name) {
-                        Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
-                        None => return Err(unsupported(&owner, b)),
-                    },
-                    _ => return Err(unsupported(&owner, b)),
-                })
-            })?;
+                    })
+                })?;
+                variants.push(sets);
+            }
+            let sets = variants[0].clone();
             let draw = match pl.object {
                 Some(o) => {
                     let mesh = object_mesh[&o];
@@ -703,13 +806,54 @@ impl<'a> Renderer<'a> {
                     })
                 }
                 None => match &fp.pass.kind {
-                    PassKind::Compute { threads, .. } => Work::Dispatch(Dispatch {
-                        pipeline: pl.desc,
-                        sets,
-                        threads: dispatch_size(&frame, pl.pass, threads),
-                        local_size: reflection.local_size.unwrap_or([1, 1, 1]),
-                        push_bytes: reflection.push_constants.as_ref().map_or(0, |p| p.size),
-                    }),
+                    PassKind::Compute { threads, .. } => {
+                        let effect = &frame.effects[fp.effect];
+                        let values = effect.values_at(0.0);
+                        let value = |p: &PassParam| -> f32 {
+                            match p {
+                                PassParam::Const(v) => v.first().copied().unwrap_or(0.0) as f32,
+                                PassParam::Param(name) => effect
+                                    .effect
+                                    .params
+                                    .iter()
+                                    .position(|x| x.name == *name)
+                                    .and_then(|i| values[i].first().copied())
+                                    .unwrap_or(0.0) as f32,
+                            }
+                        };
+                        let args = (!fp.pass.args.is_empty()).then(|| {
+                            let mut a = [0.0f32; 4];
+                            for (slot, p) in a.iter_mut().zip(&fp.pass.args) {
+                                *slot = value(p);
+                            }
+                            a
+                        });
+                        let repeat = match &fp.pass.repeat {
+                            None => 1,
+                            Some(size) => size_value(&frame, pl.pass, size),
+                        };
+                        let pair_index = |r: &usize| pair_of.get(r).copied();
+                        let swaps = fp
+                            .pass
+                            .swap
+                            .iter()
+                            .filter_map(|name| {
+                                fp.writes.iter().map(|(w, _)| *w).find(|&w| frame.resources[w].decl.name() == name)
+                            })
+                            .filter_map(|r| pair_index(&r))
+                            .collect();
+                        Work::Dispatch(Dispatch {
+                            pipeline: pl.desc,
+                            variants: std::mem::take(&mut variants),
+                            histories: pairs.iter().filter_map(pair_index).collect(),
+                            swaps,
+                            repeat,
+                            threads: dispatch_size(&frame, pl.pass, threads),
+                            local_size: reflection.local_size.unwrap_or([1, 1, 1]),
+                            push_bytes: reflection.push_constants.as_ref().map_or(0, |p| p.size),
+                            args,
+                        })
+                    }
                     PassKind::Particles { buffer, .. } => {
                         let elements =
                             frame.resources.iter().find(|r| r.decl.name() == buffer).map_or(0, |r| r.elements);
@@ -727,6 +871,17 @@ impl<'a> Renderer<'a> {
             };
             work.entry(graph_pass[&pl.pass]).or_default().push(draw);
         }
+        // A group of looping passes records its passes' work as rounds.
+        for (id, (first, param)) in &rounds_of {
+            let count = size_value(&frame, *first, &Size::Param(param.clone()));
+            let body = work.remove(id).unwrap_or_default();
+            work.insert(*id, vec![Work::Rounds { count, body }]);
+        }
+        let pairs = Pairs((0..pair_of.len()).map(|_| std::cell::Cell::new(0)).collect());
+        let water = match frame.effects.iter().any(|e| e.effect.checks.iter().any(|c| c == "wave_equation")) {
+            true => Some(downpour_dsl::checks::wave_plan(scene).map_err(|d| RenderError::Diagnostics(d.into()))?),
+            false => None,
+        };
 
         // Timestamps are optional: a device without them renders without timings.
         let timer = GpuTimer::new(device, graph.order().len().max(1)).ok();
@@ -752,12 +907,11 @@ impl<'a> Renderer<'a> {
             timer,
             readback,
             display,
+            pairs,
             water,
-            water_memory,
             _textures: textures,
             _fixed: vec![rotation, no_shadow],
             _particle_draw: particle_draw,
-            _unused_water: unused_water,
             _samplers: samplers,
             _pool: pool,
         })

@@ -155,6 +155,29 @@ impl<'a> CommandRecorder<'a> {
         unsafe { self.device.cmd_draw(self.cmd, vertex_count, instance_count, 0, 0) };
     }
 
+    /// Clears every texel of a colour `image` (in `TRANSFER_DST_OPTIMAL`) to zero.
+    pub fn clear_color_image(&mut self, image: &Image) {
+        let range = vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: 0,
+            level_count: vk::REMAINING_MIP_LEVELS,
+            base_array_layer: 0,
+            layer_count: vk::REMAINING_ARRAY_LAYERS,
+        };
+        let zero = vk::ClearColorValue { float32: [0.0; 4] };
+        // SAFETY: the command buffer is recording outside a rendering pass; the caller moved the
+        // image to TRANSFER_DST_OPTIMAL; it was created with TRANSFER_DST.
+        unsafe {
+            self.device.cmd_clear_color_image(
+                self.cmd,
+                image.raw(),
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &zero,
+                &[range],
+            )
+        };
+    }
+
     /// Fills the whole of `buffer` with the 32-bit `value` (a transfer write).
     pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
         // SAFETY: the command buffer is recording outside a rendering pass; the buffer was

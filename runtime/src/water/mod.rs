@@ -5,8 +5,6 @@
 //!   refuses unstable configurations with the stability number.
 //! - [`reference`]: the f64 CPU lattice (same stencils as the GLSL) and analytic standing waves.
 //! - [`seeding`]: stochastic raindrops and the damped-sine splat.
-//! - [`puddles`]: the simulation of a render, planned from the scene's `[water]` before the
-//!   first frame and stepped every frame.
 //! - [`simulation`]: the GPU lattice on the raw Vulkan layer, from the `water_ripples`,
 //!   `water_seed` and `water_normals` permutations of a pack.
 //! - [`report`]: `downpour report accuracy`, error against run time for the ripples, the HDR
@@ -15,14 +13,13 @@
 
 pub mod encodings;
 pub mod plot;
-pub mod puddles;
 pub mod reference;
 pub mod report;
 pub mod seeding;
 pub mod simulation;
-pub mod stability;
+/// The stability planner lives beside the effect checks that run it (`downpour_dsl::stability`).
+pub use downpour_dsl::stability;
 
-pub use puddles::PuddleWater;
 pub use reference::{ReferenceLattice, StandingWave, StepArgs};
 pub use seeding::{Drop, RainSeeder, SplatShape};
 pub use simulation::{LatticeImages, RippleDesc, RippleSimulation, WaterError};

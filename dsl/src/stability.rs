@@ -22,7 +22,7 @@
 
 /// The ripple integrators, as the `integrator` axis of `water_ripples` names them (defined
 /// beside the scene's `[water]` settings, so compiler and runtime share it).
-pub use downpour_dsl::scene::Integrator;
+pub use crate::scene::Integrator;
 
 /// The lattice boundary, as the `boundary` axis names it (see `includes/water_ripples.glsl`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -1,0 +1,114 @@
+//! The named checks an effect file asks for (`[effect] checks = ["wave_equation"]`): what
+//! data cannot express, run when the frame is resolved, before anything is created. A check
+//! reads the scene's settings, refuses what cannot run (a diagnostic at the scene's line), and
+//! sets the effect parameters it provides, by name, for the passes to use (a substep count for
+//! `loop`, a time step for `args`, a bool for `when`). The effect declares the parameters it
+//! wants; a scene may not override them.
+//!
+//! - `wave_equation`: the ripple lattice of the scene's `[water]` table. The stability planner
+//!   ([`crate::stability::plan_substeps`]) turns the frame's time step into substeps that keep
+//!   every mode of the lattice inside the integrator's stable region, or refuses the
+//!   configuration with `r`, the limit and the growth per step.
+
+use crate::diagnostic::Diagnostic;
+use crate::scene::{Integrator, Scene, Water};
+use crate::stability::{plan_substeps, StepPlan, StepRequest};
+
+/// The parameters `wave_equation` sets (bools are 0 or 1).
+pub const WAVE_EQUATION_OUTPUTS: &[&str] = &[
+    "lattice_size",
+    "substeps",
+    "sweeps",
+    "sub_dt",
+    "wave_k",
+    "damping",
+    "drops_per_frame",
+    "drop_mass",
+    "normal_scale",
+    "euler",
+    "symplectic_euler",
+    "leapfrog",
+    "crank_nicolson",
+    "stores_velocity",
+];
+
+/// The parameters a check sets.
+pub fn outputs(check: &str) -> &'static [&'static str] {
+    match check {
+        "wave_equation" => WAVE_EQUATION_OUTPUTS,
+        _ => &[],
+    }
+}
+
+/// The scene's frame rate: its `rate`, 24 frames a second when it gives none.
+pub fn frame_rate(scene: &Scene) -> f32 {
+    if scene.rate > 0.0 {
+        scene.rate
+    } else {
+        24.0
+    }
+}
+
+/// One frame's step request for the lattice `water` describes at `rate` frames a second.
+pub fn wave_request(water: &Water, rate: f32) -> StepRequest {
+    StepRequest {
+        jacobi_iterations: water.jacobi_sweeps,
+        allow_unstable_euler: water.allow_euler,
+        ..StepRequest::new(
+            water.integrator,
+            f64::from(water.wave_speed),
+            f64::from(water.spacing),
+            1.0 / f64::from(rate),
+            f64::from(water.damping),
+        )
+    }
+}
+
+/// The scene's lattice settings (the defaults when it has no `[water]` table), its request and
+/// plan, or the refusal at the `[water]` table.
+pub fn wave_plan(scene: &Scene) -> Result<(Water, StepRequest, StepPlan), Diagnostic> {
+    let water = scene.water.clone().unwrap_or_default();
+    let rate = frame_rate(scene);
+    let request = wave_request(&water, rate);
+    match plan_substeps(&request) {
+        Ok(plan) => Ok((water, request, plan)),
+        Err(e) => Err(Diagnostic::at(
+            &scene.file,
+            water.span.clone(),
+            format!("the scene's [water] cannot run at {rate} frames per second: {e}"),
+        )
+        .with_hint(
+            "lower `wave_speed`, raise `spacing` or `scene.rate`, or use `crank_nicolson`; \
+             the runtime never runs an unstable lattice",
+        )),
+    }
+}
+
+/// Runs `check` on `scene`: the values of the parameters it sets, by name.
+pub fn run(check: &str, scene: &Scene) -> Result<Vec<(&'static str, f64)>, Diagnostic> {
+    match check {
+        "wave_equation" => {
+            let (water, request, plan) = wave_plan(scene)?;
+            let rate = f64::from(frame_rate(scene));
+            let is = |i: Integrator| f64::from(u8::from(water.integrator == i));
+            Ok(vec![
+                ("lattice_size", f64::from(water.size)),
+                ("substeps", f64::from(plan.substeps)),
+                ("sweeps", f64::from(plan.jacobi_iterations)),
+                ("sub_dt", plan.sub_dt),
+                ("wave_k", (request.wave_speed / request.spacing).powi(2)),
+                ("damping", request.damping),
+                ("drops_per_frame", f64::from(water.drops_per_second) / rate),
+                ("drop_mass", f64::from(water.drop_mass)),
+                // Heights in metres over cells of `spacing` metres: slopes are dz / dx.
+                ("normal_scale", 1.0 / f64::from(water.spacing)),
+                ("euler", is(Integrator::Euler)),
+                ("symplectic_euler", is(Integrator::SymplecticEuler)),
+                ("leapfrog", is(Integrator::Leapfrog)),
+                ("crank_nicolson", is(Integrator::CrankNicolson)),
+                ("stores_velocity", f64::from(u8::from(!water.integrator.stores_previous_height()))),
+            ])
+        }
+        _ => Ok(Vec::new()),
+    }
+}
