@@ -3,7 +3,9 @@
 //! World: metres, Y up, right-handed. The street runs along X; its crown is at z = 0, the
 //! gutters at z = ±3.8, the curbs at z = ±4, the sidewalks reach the facades at z = ±7. The toy
 //! shop is the north facade (z = 7, facing −z) with its window recess at x ∈ [−3, 3]. Objects
-//! that repeat (street lamps, telephone poles) share one mesh, placed by the scene file.
+//! that repeat (street lamps, telephone poles) share one mesh, placed by the scene file. What
+//! glows (the lamps' bulbs, the lit shop window, the taxi's head and tail lights) is a mesh of
+//! its own, so the scene can give it an emissive material.
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -48,8 +50,12 @@ pub fn toyshop_meshes() -> Vec<Mesh> {
         grate(),
         toys(),
         street_lamp(),
+        lamp_bulb(),
+        shop_window(),
         telephone_pole(),
         taxi(),
+        taxi_lights("taxi_headlights", 1.0),
+        taxi_lights("taxi_taillights", -1.0),
     ]
 }
 
@@ -167,6 +173,39 @@ fn street_lamp() -> Mesh {
     b.add_all(Chart::cuboid([0.0, 4.15, -0.04], [0.9, 4.23, 0.04]));
     b.add_all(Chart::cuboid([0.65, 3.95, -0.18], [1.05, 4.15, 0.18]));
     b.finish("street_lamp")
+}
+
+/// The glass bowl under a street lamp's head (placed like the lamp): a short cylinder and the
+/// disc closing it from below, around the point where the scene puts the lamp's light
+/// (0.85, 3.90, 0) so the glow comes from where the light does. Drawn with an emissive material
+/// that casts no shadow, so it does not hide its own light from the baker or the shadow map.
+fn lamp_bulb() -> Mesh {
+    let mut b = MeshBuilder::default();
+    b.add(Chart::cylinder_side([0.85, 3.83, 0.0], [0.0, 1.0, 0.0], 0.14, 0.12, 12));
+    b.add(Chart::disc([0.85, 3.83, 0.0], [0.0, -1.0, 0.0], 0.14, 12));
+    b.finish("lamp_bulb")
+}
+
+/// The lit interior seen through the toy-shop window: one panel 1 cm in front of the window
+/// recess's back wall (z = 7.5), facing the street, with a 10 cm brick frame left around it.
+/// The toys stand in front of it, so they show as silhouettes against the light.
+fn shop_window() -> Mesh {
+    let mut b = MeshBuilder::default();
+    b.add(Chart::quad([-2.9, 0.7, 7.49], [0.0, 2.4, 0.0], [5.8, 0.0, 0.0], 1, 3));
+    b.finish("shop_window")
+}
+
+/// The taxi's head lights (`side` +1, on its front at x = 2.2) or tail lights (`side` −1, on
+/// its back at x = −2.2): two thin boxes standing 1 cm out of the body, placed like the taxi.
+fn taxi_lights(name: &str, side: f32) -> Mesh {
+    let mut b = MeshBuilder::default();
+    let (x0, x1) = if side > 0.0 { (2.19, 2.21) } else { (-2.21, -2.19) };
+    let (y0, y1, z0, z1) = if side > 0.0 { (0.62, 0.78, 0.45, 0.75) } else { (0.66, 0.84, 0.5, 0.78) };
+    for flip in [1.0f32, -1.0] {
+        let (za, zb) = if flip > 0.0 { (z0, z1) } else { (-z1, -z0) };
+        b.add_all(Chart::cuboid([x0, y0, za], [x1, y1, zb]));
+    }
+    b.finish(name)
 }
 
 /// A wooden telephone pole with a cross-arm.

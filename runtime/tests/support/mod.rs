@@ -36,7 +36,8 @@ pub fn library_pack(dir: &Path) -> Pack {
 use std::sync::Arc;
 
 use downpour_dsl::scene::{
-    Camera, CameraKey, EffectUse, Fog, Light, LightKind, Lightning, LightningKey, Scene, SceneObject, SceneValue,
+    Camera, CameraKey, EffectUse, Fog, Light, LightKind, Lightning, LightningKey, ParamOverride, Scene, SceneObject,
+    SceneValue,
 };
 use downpour_dsl::SourceFile;
 
@@ -69,8 +70,8 @@ pub fn object(name: &str, mesh: &str, material: &str, position: [f32; 3], scale:
 }
 
 /// A small street corner built in code (until `scenes/test_*` exist): wet pavement, a brick
-/// block casting a shadow, a metal box lit by a lamp, distance fog, and a lightning flash
-/// between 0.5 s and 1.0 s. Meshes are written to `dir`.
+/// block casting a shadow, a metal box lit by a lamp whose bulb glows, distance fog, and a
+/// lightning flash between 0.5 s and 1.0 s. Meshes are written to `dir`.
 pub fn street_scene(dir: &Path, name: &str) -> Scene {
     std::fs::write(dir.join("quad.obj"), QUAD_OBJ).expect("write quad");
     std::fs::write(dir.join("cube.obj"), CUBE_OBJ).expect("write cube");
@@ -80,6 +81,13 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
     crate_.lightning_mix = [1.0, 0.5];
     let mut ground = object("street", "quad.obj", "wet_pavement", [0.0, 0.0, 0.0], [6.0, 1.0, 6.0]);
     ground.features = vec![("lightning".into(), "both".into())];
+    // The lamp's bulb, around its point light: it glows, and casts no shadow over its own light.
+    let mut bulb = object("lamp bulb", "cube.obj", "emissive_light", [1.5, 1.6, 1.8], [0.06, 0.06, 0.06]);
+    bulb.params = vec![
+        ("emission".into(), ParamOverride::Scalars(vec![1.0, 0.55, 0.2])),
+        ("edge_dimming".into(), ParamOverride::Scalars(vec![0.0])),
+    ];
+    bulb.casts_shadow = false;
     let text = format!("# built in code by runtime/tests/support for `{name}`\n");
     Scene {
         name: name.into(),
@@ -94,7 +102,7 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
             far: 60.0,
             keys: vec![CameraKey { time: 0.0, position: [0.0, 2.2, 5.5], target: [0.0, 0.6, 0.0] }],
         },
-        objects: vec![ground, block, crate_],
+        objects: vec![ground, block, crate_, bulb],
         lights: vec![
             Light {
                 kind: LightKind::Directional,

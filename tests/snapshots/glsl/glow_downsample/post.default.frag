@@ -70,17 +70,23 @@ layout(location = 0) out vec4 out_color;
 
 #line 13 "materials/post/glow_downsample.toml"
 vec4 fullscreen(FullscreenIn f) {
-    // A quarter-size pixel covers 4x4 scene pixels: four bilinear taps at the centres of its
-    // 2x2 quads average all sixteen.
-    vec2 texel = 1.0 / vec2(textureSize(scene, 0));
+    // A quarter-size pixel covers 4x4 scene pixels; each is weighted by its own glow amount
+    // before they are averaged. Bilinear taps would average colour and glow separately and
+    // multiply the averages: a bulb one pixel wide beside a dark post would then glow a quarter
+    // as much as it should, and a bright pixel that does not glow would borrow its
+    // neighbour's glow, so the halo would flicker as the lights move across the pixel grid.
+    ivec2 size = textureSize(scene, 0);
+    ivec2 corner = ivec2(floor(f.uv * vec2(size) - 1.5));
     vec3 sum = vec3(0.0);
-    for (int i = 0; i < 4; ++i) {
-        vec2 offset = vec2((i & 1) == 0 ? -1.0 : 1.0, (i & 2) == 0 ? -1.0 : 1.0) * texel;
-        vec4 c = texture(scene, f.uv + offset);
-        vec3 bright = max(c.rgb - vec3(params.threshold * frame.hdr.x), vec3(0.0));
-        sum += bright * c.a;
+    for (int y = 0; y < 4; ++y) {
+        for (int x = 0; x < 4; ++x) {
+            ivec2 p = clamp(corner + ivec2(x, y), ivec2(0), size - 1);
+            vec4 c = texelFetch(scene, p, 0);
+            vec3 bright = max(c.rgb - vec3(params.threshold * frame.hdr.x), vec3(0.0));
+            sum += bright * c.a;
+        }
     }
-    return vec4(sum * 0.25, 1.0);
+    return vec4(sum / 16.0, 1.0);
 }
 
 #line 1 "downpour/fullscreen.frag"
