@@ -10,7 +10,9 @@ Two steps, so that the GPU figures can be taken on another machine:
 
   python3 scripts/bench_runtime.py measure --sizes 640x360,1280x720 --out target/bench/lavapipe.json
   python3 scripts/bench_runtime.py measure --sizes 640x360,1920x1080 --device 0 --out nvidia.json
-  python3 scripts/bench_runtime.py report target/bench/lavapipe.json book/src/reports/data/nvidia.json
+  python3 scripts/bench_runtime.py report after@lavapipe=target/bench/lavapipe.json after@h100=nvidia.json
+
+A label `BUILD@DEVICE` groups runs: runs of one build on two devices are compared frame by frame.
 
 Only the standard library: the device machine has no package index.
 """
@@ -42,6 +44,8 @@ def measure(args):
                "--size", size, "--out", str(target)]
         if args.device:
             cmd += ["--device", args.device]
+        if args.library:
+            cmd += ["--materials", str(Path(args.library) / "materials"), "--includes", str(Path(args.library) / "includes")]
         subprocess.run(cmd, check=True)
         report = json.loads((target / "report.json").read_text())
         frame = target / f"frame_{COMPARE_FRAME:04d}.png"
@@ -114,61 +118,100 @@ def image_difference(a_png, b_png, threshold=6):
             "threshold": threshold}
 
 
+# The effect a pass belongs to: `effect.pass` names, or the hand-written passes of builds from
+# before effects were data.
+LEGACY_EFFECT = {"ripples": "water", "shadow": "street", "main": "street", "tonemap": "tonemap"}
+
+
+def effect_of(name):
+    if "." in name:
+        return name.split(".")[0]
+    if name.startswith(("glow", "kawase")):
+        return "glow"
+    return LEGACY_EFFECT.get(name, name)
+
+
+def load_labelled(spec):
+    """`LABEL=FILE[,FILE...]`: measurement files of one build on one device (repeats)."""
+    label, files = spec.split("=", 1) if "=" in spec else (Path(spec).stem, spec)
+    return label, [json.loads(Path(f).read_text()) for f in files.split(",")]
+
+
 def report(args):
-    measurements = [json.loads(Path(p).read_text()) for p in args.inputs]
+    sets = [load_labelled(s) for s in args.inputs]
     lines = [
         "# Runtime performance",
         "",
         "Produced by `scripts/bench_runtime.py` (its docstring gives the commands): the ToyShop corner",
-        f"(`{measurements[0]['scene']}`) rendered by `downpour render` with a pack built for the scene.",
-        "Per-pass times are GPU timestamps, the median over the frames of a run; frame time is the",
-        "CPU wall time of one frame (record, submit, wait, read back), median over the frames. The",
-        "first frame of each run (lavapipe compiles its pipelines then) is in the medians but not",
-        "in the typical frame.",
+        "rendered by `downpour render` with a pack built for the scene. Per-pass times are GPU",
+        "timestamps, the median over the frames of a run; frame time is the CPU wall time of one frame",
+        "(record, submit, wait, read back), median over the frames. The first frame of each run (lavapipe",
+        "compiles its pipelines then) is in the medians. Each build was measured twice in a row on the",
+        "same machine; both runs are shown where they are summed.",
         "",
+        "| build | device | size | frames | frame (CPU ms) | GPU total (ms), run 1 / run 2 | memory (MiB) |",
+        "|---|---|---|---:|---:|---:|---:|",
     ]
-    pass_names = []
-    for m in measurements:
-        for run in m["runs"]:
+    for label, runs in sets:
+        for i, run in enumerate(runs[0]["runs"]):
+            r = run["report"]
+            totals = " / ".join(f"{m['runs'][i]['report']['gpu_ms_total']:.2f}" for m in runs if i < len(m["runs"]))
+            lines.append(f"| {label} | {r['device']} | {run['size']} | {r['frames']} | {r['cpu_ms_median']:.2f} | "
+                         f"{totals} | {r['memory']['total'] / (1 << 20):.1f} |")
+    # GPU time by effect, build against build, per device and size.
+    effects = []
+    for _, runs in sets:
+        for run in runs[0]["runs"]:
             for p in run["report"]["passes"]:
-                if p["name"] not in pass_names:
-                    pass_names.append(p["name"])
-    header = "| device | size | frames | frame (CPU ms) | GPU total (ms) | " + " | ".join(pass_names) + " | memory (MiB) |"
-    lines += [header, "|" + "---|" * (6 + len(pass_names))]
-    for m in measurements:
-        for run in m["runs"]:
+                e = effect_of(p["name"])
+                if e not in effects:
+                    effects.append(e)
+    lines += ["", "GPU milliseconds by effect (the sum of its passes' medians, first run):", "",
+              "| build | device | size | " + " | ".join(effects) + " |", "|---|---|---|" + "---:|" * len(effects)]
+    for label, runs in sets:
+        for run in runs[0]["runs"]:
             r = run["report"]
-            passes = {p["name"]: p["median_ms"] for p in r["passes"]}
-            cells = [f"{passes[n]:.2f}" if n in passes else "" for n in pass_names]
-            mem = r["memory"]["total"] / (1 << 20)
-            lines.append(f"| {r['device']} | {run['size']} | {r['frames']} | {r['cpu_ms_median']:.2f} | "
-                         f"{r['gpu_ms_total']:.2f} | " + " | ".join(cells) + f" | {mem:.1f} |")
-    lines += ["", "Device memory by category (MiB), against the chapter's 256 MB budget:", "",
-              "| device | size | render targets | textures | buffers | total | within budget |",
-              "|---|---|---:|---:|---:|---:|---|"]
-    for m in measurements:
-        for run in m["runs"]:
-            r = run["report"]
-            mem = r["memory"]
-            mib = lambda k: mem[k] / (1 << 20)
-            lines.append(f"| {r['device']} | {run['size']} | {mib('render_targets'):.2f} | {mib('textures'):.2f} | "
-                         f"{mib('buffers'):.2f} | {mib('total'):.2f} | {mem['within_budget']} |")
-    # The image difference of the same frame on two devices.
-    if len(measurements) >= 2:
-        lines += ["", f"## The same frame on two devices", "",
+            by = {}
+            for p in r["passes"]:
+                by[effect_of(p["name"])] = by.get(effect_of(p["name"]), 0.0) + p["median_ms"]
+            cells = [f"{by[e]:.3f}" if e in by else "" for e in effects]
+            lines.append(f"| {label} | {r['device']} | {run['size']} | " + " | ".join(cells) + " |")
+    # Every pass of each build at the largest size.
+    for label, runs in sets:
+        run = runs[0]["runs"][-1]
+        r = run["report"]
+        lines += ["", f"Passes of `{label}` on {r['device']} at {run['size']} (GPU ms, median; min, max):", "",
+                  "| pass | median | min | max |", "|---|---:|---:|---:|"]
+        for p in r["passes"]:
+            lines.append(f"| {p['name']} | {p['median_ms']:.3f} | {p['min_ms']:.3f} | {p['max_ms']:.3f} |")
+    # Device memory per effect, as the frame graph accounts it (builds that report it).
+    for label, runs in sets:
+        run = runs[0]["runs"][-1]
+        r = run["report"]
+        if r.get("effect_memory"):
+            lines += ["", f"Device memory of each effect's live resources, `{label}` at {run['size']}:", "",
+                      "| effect | bytes | MiB |", "|---|---:|---:|"]
+            for e in r["effect_memory"]:
+                lines.append(f"| {e['effect']} | {e['bytes']} | {e['bytes'] / (1 << 20):.2f} |")
+    # The same frame on two devices: builds with the same label prefix before `@`.
+    pairs = [(a, b) for a in sets for b in sets if a[0] < b[0] and a[0].split("@")[0] == b[0].split("@")[0]]
+    if pairs:
+        lines += ["", "## The same frame on two devices", "",
                   f"Frame {COMPARE_FRAME} of each run, compared per pixel (largest channel difference in 8-bit "
-                  "steps; the golden tests fail a pixel above 6 and a render above 0.5% failing pixels).", "",
-                  "| size | devices | failing pixels | mean abs. difference | largest difference |",
-                  "|---|---|---:|---:|---:|"]
-        a, b = measurements[0], measurements[1]
-        for ra in a["runs"]:
-            for rb in b["runs"]:
-                if ra["size"] == rb["size"] and ra["frame"] and rb["frame"]:
-                    d = image_difference(base64.b64decode(ra["frame"]), base64.b64decode(rb["frame"]))
-                    lines.append(f"| {ra['size']} | {ra['report']['device']} / {rb['report']['device']} | "
-                                 f"{100 * d['failing_fraction']:.3f}% | {d['mean_abs']:.3f} | {d['max']} |")
+                  "steps; a pixel fails above 6).", "",
+                  "| build | size | devices | failing pixels | mean abs. difference | largest difference |",
+                  "|---|---|---|---:|---:|---:|"]
+        for (la, ra), (lb, rb) in pairs:
+            for xa in ra[0]["runs"]:
+                for xb in rb[0]["runs"]:
+                    if xa["size"] == xb["size"] and xa["frame"] and xb["frame"]:
+                        d = image_difference(base64.b64decode(xa["frame"]), base64.b64decode(xb["frame"]))
+                        lines.append(f"| {la.split('@')[0]} | {xa['size']} | {xa['report']['device']} / "
+                                     f"{xb['report']['device']} | {100 * d['failing_fraction']:.3f}% | "
+                                     f"{d['mean_abs']:.3f} | {d['max']} |")
     lines.append("")
-    REPORT.write_text("\n".join(lines) + args.notes)
+    notes = Path(args.notes).read_text() if args.notes and Path(args.notes).is_file() else args.notes
+    REPORT.write_text("\n".join(lines) + notes)
     print("\n".join(lines))
 
 
@@ -182,10 +225,12 @@ def main():
     m.add_argument("--sizes", default="640x360,1280x720")
     m.add_argument("--frames", type=int, default=10)
     m.add_argument("--device", default=None)
+    m.add_argument("--library", default=None,
+                   help="a folder holding the materials/ and includes/ the scene is checked against")
     m.add_argument("--out", required=True)
     r = sub.add_parser("report")
-    r.add_argument("inputs", nargs="+")
-    r.add_argument("--notes", default="")
+    r.add_argument("inputs", nargs="+", help="LABEL=FILE[,FILE]: one build on one device, its repeated runs")
+    r.add_argument("--notes", default="", help="text, or a file of text, appended to the report")
     args = ap.parse_args()
     os.chdir(ROOT)
     measure(args) if args.cmd == "measure" else report(args)

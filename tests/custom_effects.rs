@@ -284,3 +284,62 @@ params = { offset = 0.0 }
     assert!(moved > n / 50, "the ripples do not move: {moved} of {n} texels changed");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scene pass drawn from overhead: the depth of what is above each point of the ground (the
+/// rain-occlusion map's view), shown over the frame. The ground is one depth, the lamp's pole
+/// and arm are nearer the eye above, and nothing else differs.
+#[test]
+fn an_overhead_depth_pass_sees_the_lamp_above_the_ground() {
+    let dir = repo().join("target/test-overhead");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("effects")).unwrap();
+    let sparks = std::fs::read_to_string(repo().join("book/examples/sparks/scene.toml")).unwrap();
+    let scene_text = sparks.split("\n[effects.sparks]").next().unwrap().replace("../../../", "../../")
+        + "\n[effects.tonemap]\n\n[effects.above]\n";
+    std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
+    std::fs::write(
+        dir.join("effects/above.effect.toml"),
+        r#"[effect]
+description = "The overhead depth of the scene over the frame"
+stage = "display"
+
+[targets.above]
+format = "d32f"
+size = [128, 128]
+
+[[passes]]
+name = "depth"
+kind = "scene"
+material_pass = "depth"
+view = "overhead"
+writes = ["above"]
+clear = { above = 1.0 }
+
+[[passes]]
+name = "show"
+kind = "fullscreen"
+material = "kawase_blur"
+inputs = { source = "above" }
+writes = ["display"]
+params = { offset = 0.0 }
+"#,
+    )
+    .unwrap();
+    let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+    let (pack, _tmp) = build(&scene, "above");
+    let options =
+        RenderOptions { keep_frames: true, frames: Some(1), size: Some([128, 128]), ..RenderOptions::default() };
+    let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
+    let red: Vec<u8> = frame.pixels.chunks_exact(4).map(|p| p[0]).collect();
+    let mut counts = std::collections::HashMap::new();
+    for &r in &red {
+        *counts.entry(r).or_insert(0usize) += 1;
+    }
+    let (&ground, &n_ground) = counts.iter().max_by_key(|(_, n)| **n).unwrap();
+    let nearer = red.iter().filter(|&&r| i32::from(r) < i32::from(ground) - 40).count();
+    let other = red.len() - n_ground - nearer;
+    assert!(ground > 150, "the ground is far below the eye: depth shade {ground}");
+    assert!(nearer >= 4 && nearer < red.len() / 20, "{nearer} texels nearer the eye (the lamp from above)");
+    assert!(other < red.len() / 50, "{other} texels are neither ground nor lamp");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -291,15 +291,19 @@ pub enum View {
     /// The scene's one shadow-casting light (a spot light's frustum, or an orthographic box
     /// around the scene for a directional light).
     ShadowLight,
+    /// Straight down, orthographic over the scene's bounds in x and z: what is above each
+    /// point of the ground (rain occlusion, overhead lightmaps).
+    Overhead,
 }
 
 impl View {
-    pub const ALL: [View; 2] = [View::Camera, View::ShadowLight];
+    pub const ALL: [View; 3] = [View::Camera, View::ShadowLight, View::Overhead];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Camera => "camera",
             Self::ShadowLight => "shadow_light",
+            Self::Overhead => "overhead",
         }
     }
 }

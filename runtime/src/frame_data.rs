@@ -150,6 +150,20 @@ pub fn shadow_view(scene: &Scene, bounds: (Vec3, Vec3)) -> Option<View> {
     })
 }
 
+/// The overhead view of a scene whose drawn objects lie in `bounds`: orthographic, straight
+/// down (-y), covering the bounds' x and z extents (square, the larger of the two), from just
+/// above the highest point to just below the lowest. Screen x is world +x, screen up world +z.
+pub fn overhead_view(bounds: (Vec3, Vec3)) -> View {
+    let (lo, hi) = bounds;
+    let centre = (lo + hi) * 0.5;
+    let half = ((hi.0[0] - lo.0[0]).max(hi.0[2] - lo.0[2]) * 0.5).max(1e-3);
+    let margin = ((hi.0[1] - lo.0[1]) * 0.05).max(0.01);
+    let eye = Vec3::new(centre.0[0], hi.0[1] + margin, centre.0[2]);
+    let view = Mat4::look_at(eye, Vec3::new(centre.0[0], lo.0[1], centre.0[2]), Vec3::new(0.0, 0.0, 1.0));
+    let depth = hi.0[1] - lo.0[1] + 2.0 * margin;
+    View { eye, view, proj: Mat4::orthographic(-half, half, -half, half, 0.0, depth) }
+}
+
 /// Everything frame-dependent that goes into `FrameGlobals`.
 pub struct FrameInputs<'a> {
     pub scene: &'a Scene,

@@ -31,6 +31,11 @@ impl Renderer<'_> {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
+        if let Some(size) = self.overhead_size {
+            let overhead = frame_data::overhead_view(self.bounds);
+            let inputs = FrameInputs { viewport: size, ..inputs };
+            self.overhead_globals.write(0, &frame_data::frame_globals(&inputs, &overhead))?;
+        }
         self.update_params(time)?;
         let mut timer = self.timer.take();
         let display = self.graph.require(self.display)?;

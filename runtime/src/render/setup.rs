@@ -64,6 +64,9 @@ pub(super) struct Renderer<'a> {
     pub(super) bounds: (Vec3, Vec3),
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
+    pub(super) overhead_globals: Buffer,
+    /// The target size of the passes drawn from overhead, when there are any.
+    pub(super) overhead_size: Option<[u32; 2]>,
     /// The draws of each graph pass.
     pub(super) work: HashMap<PassId, Vec<Work>>,
     pub(super) param_updates: Vec<ParamUpdate>,
@@ -308,10 +311,20 @@ impl<'a> Renderer<'a> {
         if options.keep_unused {
             // As if every effect of the pack were on: their other targets are created too.
             let effects = pack_effects(&pack).map_err(RenderError::Diagnostics)?;
-            for t in effects.iter().flat_map(|e| &e.targets) {
-                if !frame.resources.iter().any(|r| r.decl.name() == t.name) {
-                    let name = format!("{} (unused)", t.name);
-                    builder.target(TargetDesc::new(name, target_format(t.format), graph_size(t.size)));
+            for e in &effects {
+                for t in &e.targets {
+                    if !frame.resources.iter().any(|r| r.decl.name() == t.name) {
+                        let name = format!("{} (unused)", t.name);
+                        // A target sized by a parameter takes the parameter's default.
+                        let size = match t.size_param.as_deref().and_then(|p| e.param(p)) {
+                            Some(p) => {
+                                let n = p.default.first().copied().unwrap_or(1.0).clamp(1.0, 16384.0) as u32;
+                                downpour_dsl::effect::TargetSize::Fixed(n, n)
+                            }
+                            None => t.size,
+                        };
+                        builder.target(TargetDesc::new(name, target_format(t.format), graph_size(size)));
+                    }
                 }
             }
         }
@@ -501,6 +514,14 @@ impl<'a> Renderer<'a> {
         let ubo = |name: &str, size: u32| Buffer::new(device, name, BufferDesc::upload(u64::from(size)));
         let camera_globals = ubo("frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         let shadow_globals = ubo("shadow frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
+        let overhead_globals = ubo("overhead frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
+        let overhead_size = frame.order.iter().find_map(|&p| {
+            let fp = &frame.passes[p];
+            matches!(fp.pass.kind, PassKind::Scene { view: View::Overhead, .. })
+                .then(|| fp.writes.first().and_then(|(r, _)| frame.resources[*r].decl.target()))
+                .flatten()
+                .map(|t| t.size.extent(frame.output_size))
+        });
 
         let mut textures = TextureCache::default();
         let mut search = vec![scene.root.clone()];
@@ -705,8 +726,11 @@ impl<'a> Renderer<'a> {
                 .cloned()
                 .ok_or_else(|| RenderError::Scene(format!("permutation {} vanished from the pack", pl.desc.key)))?;
             let reflection = library.reflection(entry.layout).clone();
-            let from_light = matches!(fp.pass.kind, PassKind::Scene { view: View::ShadowLight, .. });
-            let globals = if from_light { &shadow_globals } else { &camera_globals };
+            let globals = match fp.pass.kind {
+                PassKind::Scene { view: View::ShadowLight, .. } => &shadow_globals,
+                PassKind::Scene { view: View::Overhead, .. } => &overhead_globals,
+                _ => &camera_globals,
+            };
             let pairs = variants_of(pl.pass);
             let mut variants = Vec::with_capacity(1 << pairs.len());
             for variant in 0..1usize << pairs.len() {
@@ -901,6 +925,8 @@ impl<'a> Renderer<'a> {
             bounds: (lo, hi),
             camera_globals,
             shadow_globals,
+            overhead_globals,
+            overhead_size,
             work,
             param_updates,
             buffers,
