@@ -1,8 +1,9 @@
 //! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
-//! `scenes/test_lightning`) and a street corner built in code (fog, glow, a directional shadow,
-//! and the same corner without post-processing) rendered at 256×144 on the validating device
-//! and compared with the PNGs committed under `runtime/tests/golden/`; and the lightning flash
-//! of `scenes/test_lightning` measured against a frame after it.
+//! `scenes/test_lightning`, and `scenes/rain` after a warm-up of [`RAIN_WARM_UP`] frames) and a
+//! street corner built in code (fog, glow, a directional shadow, and the same corner without
+//! post-processing) rendered at 256×144 on the validating device and compared with the PNGs
+//! committed under `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning`
+//! measured against a frame after it.
 //!
 //! A pixel fails when any channel differs from the golden by more than [`Tolerance::channel`];
 //! a render fails when more than [`Tolerance::failing_fraction`] of its pixels fail. On
@@ -37,6 +38,13 @@ struct Tolerance {
 }
 
 const DEFAULT_TOLERANCE: Tolerance = Tolerance { channel: 6, failing_fraction: 0.005 };
+
+/// Rain streaks are a pixel or two wide: another rasteriser's rounding moves some edges by one.
+const RAIN_TOLERANCE: Tolerance = Tolerance { channel: 8, failing_fraction: 0.01 };
+
+/// Frames the rain scene runs before its golden frame (the last): the drops are simulated
+/// from the first frame, so the golden also checks the simulation's steps.
+const RAIN_WARM_UP: u32 = 6;
 
 fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -154,7 +162,7 @@ fn goldens_match() {
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = Arc::new(support::library_pack(dir.path()));
 
-    let mut scenes: Vec<Scene> = ["test_plane", "test_shadow", "test_lightning"].map(committed_scene).into();
+    let mut scenes: Vec<Scene> = ["test_plane", "test_shadow", "test_lightning", "rain"].map(committed_scene).into();
     // What the committed scenes leave out: fog, glow, a directional shadow light and a point
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
@@ -170,8 +178,11 @@ fn goldens_match() {
 
     let mut failures = Vec::new();
     for scene in &scenes {
-        let frames = render_frames(&pack, scene, 1);
-        let result = std::panic::catch_unwind(|| check_golden(&scene.name, &frames[0], DEFAULT_TOLERANCE));
+        let (count, tolerance) =
+            if scene.name == "rain" { (RAIN_WARM_UP, RAIN_TOLERANCE) } else { (1, DEFAULT_TOLERANCE) };
+        let frames = render_frames(&pack, scene, count);
+        let last = frames.last().expect("at least one frame");
+        let result = std::panic::catch_unwind(|| check_golden(&scene.name, last, tolerance));
         if let Err(e) = result {
             failures.push(e.downcast_ref::<String>().cloned().unwrap_or_else(|| scene.name.clone()));
         }

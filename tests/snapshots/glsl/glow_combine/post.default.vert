@@ -40,13 +40,11 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     vec4 point_lights[16];   // [2i] xyz position, w radius; [2i + 1] rgb colour, w intensity
 } frame;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
-    float core_share; // offset 0 (float)
-    float glow_strength; // offset 4 (float)
+    float glow_strength; // offset 0 (float)
     vec4 glow_tint; // offset 16 (color)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D scene;
 layout(set = 1, binding = 2) uniform sampler2D glow;
-layout(set = 1, binding = 3) uniform sampler2D glow_core;
 
 // Replace NaN and infinity by zero and clamp negatives: nothing non-finite reaches a target.
 vec3 dp_sanitize(vec3 c) {

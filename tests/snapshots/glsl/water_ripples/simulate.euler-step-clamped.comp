@@ -3,7 +3,7 @@
 // axis integrator = euler
 // axis phase = step
 // axis boundary = clamped
-// include water_ripples c92f881d (1 of 2 functions)
+// include water_ripples 155c6476 (1 of 2 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

@@ -1,0 +1,356 @@
+//! The raindrop particles of issue 9, an effect of data files only (`materials/rain/`): the
+//! committed test scene `scenes/rain` is built into a scene pack and rendered small, with and
+//! without the rain, and what the drops do to the pixels is measured. The rain adds light
+//! spread over the whole frame and never darkens, most of all near the lamps; two runs give the
+//! same bytes; the streaks are longer than wide, vertically, because they are stretched along
+//! the drops' motion (with a zero shutter they are round); drag so stiff that `k·dt = 100`
+//! still renders steady rain that moves at its terminal velocity while the wind changes (the
+//! same test fails with an explicit Euler step); and the drop count sizes the particle buffer
+//! in the frame graph, 32 bytes a drop, while the drops past the count at each time draw
+//! nothing.
+
+mod common;
+
+use std::sync::{Arc, OnceLock};
+
+use common::repo;
+use downpour_dsl::build::{self, build_scene_pack, BuildOptions, LibraryPaths};
+use downpour_dsl::effect::{PassKind, Size};
+use downpour_dsl::frame::ResourceDecl;
+use downpour_dsl::pack::Pack;
+use downpour_dsl::scene::{Scene, SceneValue};
+use downpour_dsl::scene_parse::{load_scene, parse_scene};
+use downpour_dsl::SourceFile;
+use downpour_runtime::render::{render, RenderOptions};
+use downpour_runtime::vulkan::Rgba8Image;
+
+/// Small enough for CI's lavapipe, large enough for streaks several pixels long.
+const SIZE: [u32; 2] = [240, 135];
+/// Frames rendered; the last ones are measured (the rain is steady from the first).
+const FRAMES: u32 = 6;
+/// A pixel is rain where the drops add more than this to its luminance (of 255).
+const RAIN_THRESHOLD: f64 = 6.0;
+
+fn rain_scene() -> Scene {
+    load_scene(&repo().join("scenes/rain/scene.toml")).unwrap_or_else(|d| panic!("{d}"))
+}
+
+/// The rain scene with `extra` appended to its text (more keys for `[effects.rain]` must come
+/// as a table of their own, such as keyframes).
+fn rain_scene_with(extra: &str) -> Scene {
+    let path = repo().join("scenes/rain/scene.toml");
+    let text = format!("{}\n{extra}", std::fs::read_to_string(&path).unwrap());
+    let file = Arc::new(SourceFile::new("scenes/rain/scene.toml", path.clone(), text));
+    parse_scene(file, path.parent().unwrap().to_path_buf()).unwrap_or_else(|d| panic!("{d}"))
+}
+
+/// The scene with the rain effect's parameter `name` set to `value`.
+fn with_rain_param(mut scene: Scene, name: &str, value: SceneValue) -> Scene {
+    let rain = scene.effects.iter_mut().find(|e| e.name == "rain").expect("the scene enables the rain");
+    rain.params.retain(|(p, _, _)| p != name);
+    rain.params.push((name.to_owned(), value, 0..0));
+    scene
+}
+
+fn without_rain(mut scene: Scene) -> Scene {
+    scene.effects.retain(|e| e.name != "rain");
+    scene
+}
+
+/// One scene pack for every test: the parameters they change select no other permutation.
+fn pack() -> Arc<Pack> {
+    static PACK: OnceLock<Arc<Pack>> = OnceLock::new();
+    Arc::clone(PACK.get_or_init(|| {
+        let scene = rain_scene();
+        let dir = tempfile::tempdir().unwrap();
+        let options = BuildOptions {
+            out: dir.path().join("rain.pack"),
+            cache: Some(repo().join("target/downpour-test-cache")),
+            jobs: 2,
+            pack_budget: 1000,
+            progress: &|_, _| {},
+        };
+        build_scene_pack(&LibraryPaths::in_repository(&repo()), &scene, &options).unwrap_or_else(|d| panic!("{d}"));
+        Arc::new(Pack::read(&options.out).unwrap())
+    }))
+}
+
+fn frames(scene: &Scene) -> Vec<Rgba8Image> {
+    frames_of(scene, FRAMES)
+}
+
+fn frames_of(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
+    let options =
+        RenderOptions { frames: Some(count), size: Some(SIZE), keep_frames: true, ..RenderOptions::default() };
+    render(scene, pack(), &options).unwrap_or_else(|e| panic!("render: {e}")).frames
+}
+
+/// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
+fn luminance(image: &Rgba8Image) -> Vec<f64> {
+    image
+        .pixels
+        .chunks_exact(4)
+        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
+        .collect()
+}
+
+/// What the rain adds to each pixel's luminance (negative where it darkens).
+fn rain_added(with: &Rgba8Image, without: &Rgba8Image) -> Vec<f64> {
+    luminance(with).iter().zip(luminance(without)).map(|(a, b)| a - b).collect()
+}
+
+fn rain_fraction(added: &[f64]) -> f64 {
+    added.iter().filter(|d| **d > RAIN_THRESHOLD).count() as f64 / added.len() as f64
+}
+
+/// Normalised autocorrelation of `values` (a `w`×`h` image) at the offset (dx, dy).
+fn autocorrelation(values: &[f64], w: usize, h: usize, dx: usize, dy: usize) -> f64 {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let variance: f64 = values.iter().map(|v| (v - mean).powi(2)).sum();
+    let mut sum = 0.0;
+    for y in 0..h - dy {
+        for x in 0..w - dx {
+            sum += (values[y * w + x] - mean) * (values[(y + dy) * w + x + dx] - mean);
+        }
+    }
+    sum / variance.max(1e-12)
+}
+
+/// The streaks' elongation: vertical against horizontal autocorrelation of the rain's light at
+/// a lag of two pixels (a streak 1.5 pixels wide and ten long correlates far more down it).
+fn vertical_over_horizontal(added: &[f64]) -> (f64, f64) {
+    let [w, h] = SIZE.map(|v| v as usize);
+    let positive: Vec<f64> = added.iter().map(|d| d.max(0.0)).collect();
+    (autocorrelation(&positive, w, h, 0, 2), autocorrelation(&positive, w, h, 2, 0))
+}
+
+#[test]
+fn rain_adds_light_over_the_whole_frame_and_never_darkens_it() {
+    let scene = rain_scene();
+    let with = frames(&scene);
+    let without = frames(&without_rain(scene));
+    let last = with.len() - 1;
+    let added = rain_added(&with[last], &without[last]);
+    let fraction = rain_fraction(&added);
+    let [w, h] = SIZE.map(|v| v as usize);
+    // A 4×4 grid: the rain is everywhere, over the street, the lamps and the sky, not in a blob.
+    let mut cells = [0usize; 16];
+    for (i, d) in added.iter().enumerate() {
+        if *d > RAIN_THRESHOLD {
+            cells[(i % w) * 4 / w + 4 * ((i / w) * 4 / h)] += 1;
+        }
+    }
+    let cell_pixels = (w * h / 16) as f64;
+    let covered = cells.iter().filter(|&&n| n as f64 > 0.01 * cell_pixels).count();
+    let darkened = added.iter().filter(|d| **d < -1.5).count();
+    eprintln!(
+        "rain covers {:.1}% of the frame; per cell {:?} %; {darkened} pixels darker",
+        100.0 * fraction,
+        cells.map(|n| (100.0 * n as f64 / cell_pixels).round())
+    );
+    assert!(fraction > 0.04, "the rain changes {:.2}% of the pixels", 100.0 * fraction);
+    assert_eq!(covered, 16, "rain in {covered} of 16 cells of the frame: {cells:?}");
+    // The streaks are added onto the scene (sort-free): no pixel gets darker.
+    assert_eq!(darkened, 0, "{darkened} pixels darker with the rain");
+}
+
+/// Where a world point lands in the image, from the scene's first camera key.
+fn project(scene: &Scene, p: [f64; 3]) -> (f64, f64) {
+    let [w, h] = SIZE.map(f64::from);
+    let key = &scene.camera.keys[0];
+    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let norm = |a: [f64; 3]| {
+        let l = dot(a, a).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let forward = norm(sub(target, eye));
+    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
+    let up = cross(right, forward);
+    let d = sub(p, eye);
+    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
+    let ndc = (f * dot(d, right) / (dot(d, forward) * w / h), f * dot(d, up) / dot(d, forward));
+    ((ndc.0 + 1.0) / 2.0 * w, (1.0 - ndc.1) / 2.0 * h)
+}
+
+#[test]
+fn drops_near_a_lamp_are_brighter() {
+    let scene = rain_scene();
+    let without = frames(&without_rain(scene.clone()));
+    let last = without.len() - 1;
+    let lit = rain_added(&frames(&scene)[last], &without[last]);
+    let unlit = rain_added(
+        &frames(&with_rain_param(scene.clone(), "light_gain", SceneValue::Float(0.0)))[last],
+        &without[last],
+    );
+    // Around each lamp's bulb, against what lies far from both.
+    let [w, h] = SIZE.map(|v| v as usize);
+    let bulbs: Vec<(f64, f64)> = scene.lights.iter().map(|l| project(&scene, l.position.map(f64::from))).collect();
+    let distance = |i: usize, b: (f64, f64)| ((i % w) as f64 - b.0).hypot((i / w) as f64 - b.1) / h as f64;
+    let near = |i: usize| distance(i, bulbs[0]) < 0.15;
+    let far = |i: usize| bulbs.iter().all(|b| distance(i, *b) > 0.5);
+    let mean = |added: &[f64], region: &dyn Fn(usize) -> bool| {
+        let v: Vec<f64> = (0..added.len()).filter(|&i| region(i)).map(|i| added[i].max(0.0)).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let near_gain = mean(&lit, &near) / mean(&unlit, &near);
+    let far_gain = mean(&lit, &far) / mean(&unlit, &far);
+    eprintln!(
+        "the lamps make the rain {near_gain:.2} times brighter within 0.15 of the image height of the near \
+         bulb at ({:.0}, {:.0}), {far_gain:.2} times far from both bulbs",
+        bulbs[0].0, bulbs[0].1
+    );
+    assert!(near_gain > 3.0, "drops by the bulb are brighter: {near_gain:.2}");
+    assert!(
+        near_gain > 1.8 * far_gain,
+        "most of the lamps' light is on the drops near them: {near_gain:.2}, {far_gain:.2}"
+    );
+}
+
+#[test]
+fn two_runs_of_the_rain_are_identical_and_the_drops_move() {
+    let scene = rain_scene();
+    let (a, b) = (frames(&scene), frames(&scene));
+    for (n, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert!(x.pixels == y.pixels, "frame {n} differs between two runs");
+    }
+    let changed = |p: &Rgba8Image, q: &Rgba8Image| {
+        luminance(p).iter().zip(luminance(q)).filter(|(x, y)| (*x - y).abs() > RAIN_THRESHOLD).count()
+    };
+    let moved = changed(&a[a.len() - 2], &a[a.len() - 1]) as f64 / (SIZE[0] * SIZE[1]) as f64;
+    eprintln!("consecutive frames differ in {:.1}% of the pixels", 100.0 * moved);
+    assert!(moved > 0.03, "the drops move from frame to frame: {:.2}% of the pixels change", 100.0 * moved);
+}
+
+#[test]
+fn streaks_are_stretched_vertically_along_the_drops_motion() {
+    let scene = rain_scene();
+    let without = frames(&without_rain(scene.clone()));
+    let last = without.len() - 1;
+    let with = frames(&scene);
+    let (vertical, horizontal) = vertical_over_horizontal(&rain_added(&with[last], &without[last]));
+    // With the shutter closed a drop is a round dot of its width: no direction.
+    let dots = frames(&with_rain_param(scene, "shutter", SceneValue::Float(0.0)));
+    let (dot_v, dot_h) = vertical_over_horizontal(&rain_added(&dots[last], &without[last]));
+    eprintln!(
+        "autocorrelation at 2 px: streaks vertical {vertical:.3}, horizontal {horizontal:.3}; \
+         zero shutter vertical {dot_v:.3}, horizontal {dot_h:.3}"
+    );
+    assert!(vertical > 0.3, "streaks correlate down their length: {vertical:.3}");
+    assert!(vertical > 3.0 * horizontal, "streaks: vertical {vertical:.3} against horizontal {horizontal:.3}");
+    assert!(dot_v < 0.5 * vertical, "a zero shutter draws no streak: vertical {dot_v:.3} against {vertical:.3}");
+    assert!(dot_v < 0.15, "a zero shutter draws dots shorter than 2 pixels: vertical {dot_v:.3}");
+}
+
+#[test]
+fn stiff_drag_renders_steady_rain_at_its_terminal_velocity() {
+    // 30 frames per second and k = 3000 / s: k·dt = 100. The exact update takes every drop to
+    // its terminal velocity, wind + g/k, in one step and keeps it there; an explicit Euler step
+    // would multiply each change of the wind by -99 every frame. Still air until 0.1 s (frame
+    // 3), then a downdraft ramping to 8 m/s at 0.2 s (frame 6).
+    let scene = rain_scene();
+    assert_eq!(scene.rate, 30.0, "the scene runs at 30 frames per second");
+    let keys = "[[effects.rain.keys]]\ntime = 0.0\nwind = [0.0, 0.0, 0.0]\n\n\
+                [[effects.rain.keys]]\ntime = 0.1\nwind = [0.0, 0.0, 0.0]\n\n\
+                [[effects.rain.keys]]\ntime = 0.2\nwind = [0.0, -8.0, 0.0]\n";
+    let stiff = with_rain_param(rain_scene_with(keys), "drag", SceneValue::Float(3000.0));
+    let count = 8;
+    let run = frames_of(&stiff, count);
+    let without = frames_of(&without_rain(scene.clone()), count);
+    let default = frames_of(&scene, count);
+    let fractions: Vec<f64> = run.iter().zip(&without).map(|(a, b)| rain_fraction(&rain_added(a, b))).collect();
+    let changed = |a: &Rgba8Image, b: &Rgba8Image| {
+        luminance(a).iter().zip(luminance(b)).filter(|(x, y)| (*x - y).abs() > RAIN_THRESHOLD).count()
+    };
+    let pixels = f64::from(SIZE[0] * SIZE[1]);
+    let still: Vec<f64> = (1..=3).map(|n| changed(&run[n - 1], &run[n]) as f64 / (fractions[n] * pixels)).collect();
+    let last = count as usize - 1;
+    let moved = changed(&run[last - 1], &run[last]) as f64 / (fractions[last] * pixels);
+    let (v_stiff, h_stiff) = vertical_over_horizontal(&rain_added(&run[last], &without[last]));
+    let (v_default, _) = vertical_over_horizontal(&rain_added(&default[last], &without[last]));
+    let default_fraction = rain_fraction(&rain_added(&default[last], &without[last]));
+    eprintln!(
+        "k·dt = 100: rain fraction per frame {:?}; in still air {:?} of the rain pixels change per frame, \
+         in the 8 m/s downdraft {moved:.2}; then autocorrelation vertical {v_stiff:.3}, horizontal {h_stiff:.3} \
+         (default drops at 8.2 m/s: vertical {v_default:.3}, rain fraction {default_fraction:.3})",
+        fractions.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
+        still.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+    );
+    // No drop lost (a NaN or infinite position draws nothing) and none thrown across the frame.
+    assert!(fractions.iter().all(|f| *f > 0.01), "rain in every frame: {fractions:?}");
+    assert!(fractions.iter().all(|f| *f < 1.5 * default_fraction), "no streak runs wild: {fractions:?}");
+    // In still air the terminal velocity is g/k = 3.3 mm/s: the drops hang, and the rain is
+    // steady from frame to frame.
+    assert!(still.iter().all(|f| *f < 0.05), "drops at 3.3 mm/s barely move: {still:?}");
+    let hanging = &fractions[..4];
+    assert!(hanging.iter().all(|f| (f / hanging[0] - 1.0).abs() < 0.05), "steady rain: {hanging:?}");
+    // In the downdraft they fall with the air at once: the same long vertical streaks as the
+    // default drops falling at 9.81 / 1.2 = 8.2 m/s, moving from frame to frame.
+    assert!(moved > 0.5, "falling drops move: {moved:.2} of the rain pixels change");
+    assert!(v_stiff > 3.0 * h_stiff, "stiff drops falling at 8 m/s streak vertically: {v_stiff:.3}, {h_stiff:.3}");
+    assert!(
+        (v_stiff - v_default).abs() < 0.25 * v_default,
+        "streaks as long as at 8.2 m/s: {v_stiff:.3}, {v_default:.3}"
+    );
+    assert!(
+        (fractions[last] / default_fraction - 1.0).abs() < 0.3,
+        "as much rain as the default's: {:.3} against {default_fraction:.3}",
+        fractions[last]
+    );
+}
+
+#[test]
+fn the_drop_count_sizes_the_particle_buffer_at_32_bytes_a_drop() {
+    let library = build::load_library(&LibraryPaths::in_repository(&repo())).unwrap_or_else(|d| panic!("{d}"));
+    let drops = |scene: &Scene| {
+        let frame = downpour_dsl::reach::resolve_frame(scene, &library).unwrap_or_else(|d| panic!("{d}"));
+        let i = frame.resources.iter().position(|r| r.name == "drops").expect("a drops buffer");
+        let r = &frame.resources[i];
+        assert!(matches!(&r.decl, ResourceDecl::Buffer(b) if b.element == "Particle"), "{:?}", r.decl);
+        assert!(frame.live(i), "the buffer is created");
+        // One invocation per drop, and the particles pass draws the same buffer.
+        let passes: Vec<&PassKind> = frame.order.iter().map(|&p| &frame.passes[p].pass.kind).collect();
+        assert!(passes.iter().any(|k| matches!(k, PassKind::Compute { material, threads, .. }
+            if material == "rain_simulate" && matches!(&threads[0], Size::Resource(b) if b == "drops"))));
+        assert!(passes.iter().any(|k| matches!(k, PassKind::Particles { material, buffer, .. }
+            if material == "raindrop" && buffer == "drops")));
+        // `inspect --graph` shows the same: name, element, count, bytes, owner.
+        let text = frame.describe();
+        let line = format!("drops [Particle] {} {} bytes rain", r.elements, r.bytes);
+        assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>().join(" ") == line), "{line}\n{text}");
+        (r.elements, r.bytes)
+    };
+    // The scene's override, the effect's default, a keyframe above both, and a million.
+    assert_eq!(drops(&rain_scene()), (16000, 16000 * 32));
+    let mut default = rain_scene();
+    default.effects.iter_mut().find(|e| e.name == "rain").unwrap().params.retain(|(p, _, _)| p != "count");
+    assert_eq!(drops(&default), (12000, 12000 * 32));
+    let keyed = rain_scene_with("[[effects.rain.keys]]\ntime = 0.1\ncount = 50000\n");
+    assert_eq!(drops(&keyed), (50000, 50000 * 32), "the largest count over the keyframes");
+    let million = with_rain_param(rain_scene(), "count", SceneValue::Int(1_000_000));
+    assert_eq!(drops(&million), (1_000_000, 32_000_000));
+    // Past the parameter's range the scene is refused at the override.
+    let over = with_rain_param(rain_scene(), "count", SceneValue::Int(1_000_001));
+    let err = downpour_dsl::reach::resolve_frame(&over, &library).expect_err("over the range").to_string();
+    assert!(err.contains("count"), "{err}");
+}
+
+#[test]
+fn drops_past_the_count_at_this_time_are_not_drawn() {
+    // The count keyed from the scene's 16000 down to none from 0.1 s (frame 3 at 30 fps): the
+    // buffer keeps 16000 elements and the simulation leaves the others unborn, drawing nothing.
+    let keyed = rain_scene_with(
+        "[[effects.rain.keys]]\ntime = 0.0\ncount = 16000\n\n[[effects.rain.keys]]\ntime = 0.1\ncount = 0\n",
+    );
+    let with = frames(&keyed);
+    let without = frames(&without_rain(rain_scene()));
+    let fractions: Vec<f64> = with.iter().zip(&without).map(|(a, b)| rain_fraction(&rain_added(a, b))).collect();
+    eprintln!("rain fraction per frame with the count keyed to 0 at frame 3: {fractions:?}");
+    assert!(fractions[..3].iter().all(|f| *f > 0.04), "rain before the key: {fractions:?}");
+    for (n, (a, b)) in with.iter().zip(&without).enumerate().skip(3) {
+        assert!(a.pixels == b.pixels, "frame {n} still shows rain with the count at 0");
+    }
+}
