@@ -124,7 +124,7 @@ pub fn param_block(material: &Material) -> ParamBlock {
 
 /// Frame globals (set 0, binding 0). Offsets are documented in the book; the runtime writes
 /// this block from its own struct with the same std140 layout.
-pub const FRAME_GLOBALS_SIZE: u32 = 5 * 64 + 17 * 16 + 8 * 32;
+pub const FRAME_GLOBALS_SIZE: u32 = 6 * 64 + 17 * 16 + 8 * 32;
 /// Per-draw data (set 2, binding 0).
 pub const DRAW_DATA_SIZE: u32 = 2 * 64 + 4 * 16;
 /// Push constants of compute materials.

@@ -173,6 +173,8 @@ pub struct FrameInputs<'a> {
     pub viewport: [u32; 2],
     pub camera: View,
     pub shadow: Option<View>,
+    /// The overhead view ([`overhead_view`]) every pass can look things up in.
+    pub overhead: View,
 }
 
 /// The std140 offset of every member of a GLSL uniform block's text (`mat4`, `vec4`,
@@ -227,6 +229,7 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
         ("view_proj", view_proj),
         ("inv_view_proj", view_proj.inverse()),
         ("shadow_view_proj", shadow_vp),
+        ("overhead_view_proj", inputs.overhead.view_proj()),
     ] {
         let flat: Vec<f32> = m.cols.iter().flatten().copied().collect();
         put(name, &flat);

@@ -25,6 +25,7 @@ impl Renderer<'_> {
             viewport: [self.extent.width, self.extent.height],
             camera,
             shadow,
+            overhead: frame_data::overhead_view(self.bounds),
         };
         self.camera_globals.write(0, &frame_data::frame_globals(&inputs, &camera))?;
         if let Some(shadow) = &shadow {
@@ -32,9 +33,8 @@ impl Renderer<'_> {
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
         if let Some(size) = self.overhead_size {
-            let overhead = frame_data::overhead_view(self.bounds);
             let inputs = FrameInputs { viewport: size, ..inputs };
-            self.overhead_globals.write(0, &frame_data::frame_globals(&inputs, &overhead))?;
+            self.overhead_globals.write(0, &frame_data::frame_globals(&inputs, &inputs.overhead))?;
         }
         self.update_params(time)?;
         let mut timer = self.timer.take();

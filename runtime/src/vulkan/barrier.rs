@@ -20,7 +20,8 @@ pub enum Access {
     FragmentShaderRead,
     /// Sampled or read in a compute shader.
     ComputeShaderRead,
-    /// Read as a storage buffer (or sampled) in a vertex shader: particles from their buffer.
+    /// Read as a storage buffer (or sampled) by a draw's vertex and fragment shaders:
+    /// particles from their buffer.
     VertexShaderRead,
     /// Written (and possibly read) as a storage image or buffer in a compute shader.
     ComputeShaderWrite,
@@ -69,7 +70,7 @@ impl Access {
                 L::READ_ONLY_OPTIMAL,
             ),
             Self::VertexShaderRead => (
-                S::VERTEX_SHADER,
+                S::VERTEX_SHADER | S::FRAGMENT_SHADER,
                 A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ | A::UNIFORM_READ,
                 L::READ_ONLY_OPTIMAL,
             ),

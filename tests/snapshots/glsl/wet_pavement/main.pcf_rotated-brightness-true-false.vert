@@ -24,6 +24,7 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     mat4 view_proj;
     mat4 inv_view_proj;
     mat4 shadow_view_proj;   // world to shadow-map clip space
+    mat4 overhead_view_proj; // world to the overhead view's clip space (depth 0 at the top of the scene)
     vec4 camera_pos;         // xyz world position
     vec4 sun_dir;            // xyz direction towards the shadowing light, w intensity
     vec4 sun_color;          // rgb linear HDR colour
