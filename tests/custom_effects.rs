@@ -343,3 +343,99 @@ params = { offset = 0.0 }
     assert!(other < red.len() / 50, "{other} texels are neither ground nor lamp");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scene pass from the reflection view: the lamp drawn by its material's reflection pass,
+/// mirrored about the ground plane and stretched, shown over the frame. The mirrored lamp hangs
+/// below the horizon where the lamp itself stands above it, and twice the stretch makes it
+/// about twice as tall.
+#[test]
+fn a_reflection_view_mirrors_and_stretches_the_lamp() {
+    let extent_of = |stretch: f64, view: &str, pass: &str| -> (f64, u32, u32) {
+        let dir = repo().join(format!("target/test-reflection-{view}-{stretch}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("effects")).unwrap();
+        let scene_text = r#"[scene]
+name = "mirror"
+resolution = [128, 128]
+frames = 1
+ambient = [1.0, 1.0, 1.0]
+library = ["effects"]
+
+[camera]
+fov = 60
+near = 0.1
+far = 50
+
+[[camera.keys]]
+time = 0.0
+position = [0.5, 0.5, -20.0]
+target = [0.5, 0.5, 0.0]
+
+[[objects]]
+name = "lamp"
+mesh = "../../scenes/toyshop/meshes/street_lamp.obj"
+material = "painted_metal"
+features = { shadows = "off" }
+casts_shadow = false
+
+[effects.street]
+shadows = false
+
+[effects.tonemap]
+
+[effects.mirror]
+"#;
+        std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
+        std::fs::write(
+            dir.join("effects/mirror.effect.toml"),
+            format!(
+                r#"[effect]
+description = "The lamp from the {view} view, over the frame"
+stage = "display"
+
+[targets.mirrored]
+format = "rgba8"
+size = "output"
+
+[[passes]]
+name = "draw"
+kind = "scene"
+material_pass = "{pass}"
+view = "{view}"
+args = [0.0, {stretch}]
+writes = ["mirrored"]
+clear = {{ mirrored = [0.0, 0.0, 0.0, 0.0] }}
+
+[[passes]]
+name = "show"
+kind = "fullscreen"
+material = "kawase_blur"
+inputs = {{ source = "mirrored" }}
+writes = ["display"]
+params = {{ offset = 0.0 }}
+"#
+            ),
+        )
+        .unwrap();
+        let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+        let (pack, _tmp) = build(&scene, "mirror");
+        let options = RenderOptions { keep_frames: true, ..RenderOptions::default() };
+        let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
+        let rows: Vec<u32> = (0..frame.height)
+            .filter(|&y| {
+                (0..frame.width).any(|x| frame.pixels[((y * frame.width + x) * 4) as usize..][..3] != [0, 0, 0])
+            })
+            .collect();
+        let _ = std::fs::remove_dir_all(&dir);
+        let (top, bottom) = (*rows.first().expect("the lamp is drawn"), *rows.last().unwrap());
+        (f64::from(top + bottom) / 2.0, top, bottom)
+    };
+    let (direct, d_top, d_bottom) = extent_of(1.0, "camera", "main");
+    let (once, r_top, r_bottom) = extent_of(1.0, "reflection", "reflection");
+    let (_, s_top, s_bottom) = extent_of(2.0, "reflection", "reflection");
+    // The horizon (the eye's height, 0.5 m) is mid-frame: the lamp stands above it, its
+    // mirror image hangs below.
+    assert!(direct < 64.0 && once > 64.0, "lamp rows {d_top}..{d_bottom}, mirrored {r_top}..{r_bottom}");
+    let ratio = f64::from(s_bottom - s_top) / f64::from(r_bottom - r_top);
+    assert!((1.4..2.6).contains(&ratio), "stretch 2 draws {s_top}..{s_bottom}, stretch 1 {r_top}..{r_bottom}");
+}

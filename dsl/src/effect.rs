@@ -294,16 +294,21 @@ pub enum View {
     /// Straight down, orthographic over the scene's bounds in x and z: what is above each
     /// point of the ground (rain occlusion, overhead lightmaps).
     Overhead,
+    /// The camera's view, with the pass's `args = [plane, stretch]` as `frame.reflection`: a
+    /// material's `reflection` pass mirrors its geometry about the horizontal plane at that
+    /// height and stretches it vertically (the streaky reflections of a wet street).
+    Reflection,
 }
 
 impl View {
-    pub const ALL: [View; 3] = [View::Camera, View::ShadowLight, View::Overhead];
+    pub const ALL: [View; 4] = [View::Camera, View::ShadowLight, View::Overhead, View::Reflection];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Camera => "camera",
             Self::ShadowLight => "shadow_light",
             Self::Overhead => "overhead",
+            Self::Reflection => "reflection",
         }
     }
 }

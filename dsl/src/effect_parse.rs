@@ -701,7 +701,7 @@ impl Cx {
         let mut allowed: Vec<&str> = vec!["name", "kind", "when", "reads", "writes", "params", "optional"];
         let kind = match kind_name.as_str() {
             "scene" => {
-                allowed.extend(["material_pass", "view", "clear", "inputs"]);
+                allowed.extend(["material_pass", "view", "clear", "inputs", "args"]);
                 let material_pass = match get("material_pass") {
                     Some(v) => {
                         let s = self.string(v, "passes.material_pass")?;

@@ -175,6 +175,9 @@ pub struct FrameInputs<'a> {
     pub shadow: Option<View>,
     /// The overhead view ([`overhead_view`]) every pass can look things up in.
     pub overhead: View,
+    /// `frame.reflection`: the reflector plane's height and the vertical stretch of a
+    /// reflection view (0 and 1 elsewhere).
+    pub reflection: [f32; 2],
 }
 
 /// The std140 offset of every member of a GLSL uniform block's text (`mat4`, `vec4`,
@@ -273,7 +276,7 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
     let [w, h] = inputs.viewport.map(|v| v.max(1) as f32);
     put("viewport", &[w, h, 1.0 / w, 1.0 / h]);
     put("hdr", &[1.0 / HDR_RANGE, HDR_RANGE, 0.0, 0.0]);
-    put("reflection", &[0.0, 1.0, 0.0, 0.0]);
+    put("reflection", &[inputs.reflection[0], inputs.reflection[1], 0.0, 0.0]);
     let texel = 1.0 / SHADOW_MAP_SIZE as f32;
     put("shadow_params", &[texel, 0.0015, 1.0 / ROTATION_TEXTURE_SIZE as f32, 1.5]);
     let points: Vec<_> = scene

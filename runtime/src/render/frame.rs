@@ -26,11 +26,16 @@ impl Renderer<'_> {
             camera,
             shadow,
             overhead: frame_data::overhead_view(self.bounds),
+            reflection: [0.0, 1.0],
         };
         self.camera_globals.write(0, &frame_data::frame_globals(&inputs, &camera))?;
         if let Some(shadow) = &shadow {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
+        }
+        for (buffer, reflection) in &mut self.reflection_globals {
+            let inputs = FrameInputs { reflection: *reflection, ..inputs };
+            buffer.write(0, &frame_data::frame_globals(&inputs, &camera))?;
         }
         if let Some(size) = self.overhead_size {
             let inputs = FrameInputs { viewport: size, ..inputs };

@@ -65,6 +65,8 @@ pub(super) struct Renderer<'a> {
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
     pub(super) overhead_globals: Buffer,
+    /// The frame globals of each reflection view, with its plane and stretch.
+    pub(super) reflection_globals: Vec<(Buffer, [f32; 2])>,
     /// The target size of the passes drawn from overhead, when there are any.
     pub(super) overhead_size: Option<[u32; 2]>,
     /// The draws of each graph pass.
@@ -515,6 +517,33 @@ impl<'a> Renderer<'a> {
         let camera_globals = ubo("frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         let shadow_globals = ubo("shadow frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         let overhead_globals = ubo("overhead frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
+        // One globals block per reflection pass: its `args` are the plane and the stretch.
+        let mut reflection_of: HashMap<usize, usize> = HashMap::new();
+        let mut reflection_globals: Vec<(Buffer, [f32; 2])> = Vec::new();
+        for &p in &frame.order {
+            let fp = &frame.passes[p];
+            if let PassKind::Scene { view: View::Reflection, .. } = fp.pass.kind {
+                let effect = &frame.effects[fp.effect];
+                let values = effect.values_at(0.0);
+                let arg = |i: usize, default: f32| -> f32 {
+                    match fp.pass.args.get(i) {
+                        Some(PassParam::Const(v)) => v.first().copied().unwrap_or(f64::from(default)) as f32,
+                        Some(PassParam::Param(name)) => effect
+                            .effect
+                            .params
+                            .iter()
+                            .position(|x| x.name == *name)
+                            .and_then(|j| values[j].first().copied())
+                            .unwrap_or(f64::from(default))
+                            as f32,
+                        None => default,
+                    }
+                };
+                reflection_of.insert(p, reflection_globals.len());
+                let buffer = ubo(&format!("{} frame globals", fp.name), downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
+                reflection_globals.push((buffer, [arg(0, 0.0), arg(1, 1.0)]));
+            }
+        }
         let overhead_size = frame.order.iter().find_map(|&p| {
             let fp = &frame.passes[p];
             matches!(fp.pass.kind, PassKind::Scene { view: View::Overhead, .. })
@@ -729,6 +758,7 @@ impl<'a> Renderer<'a> {
             let globals = match fp.pass.kind {
                 PassKind::Scene { view: View::ShadowLight, .. } => &shadow_globals,
                 PassKind::Scene { view: View::Overhead, .. } => &overhead_globals,
+                PassKind::Scene { view: View::Reflection, .. } => &reflection_globals[reflection_of[&pl.pass]].0,
                 _ => &camera_globals,
             };
             let pairs = variants_of(pl.pass);
@@ -926,6 +956,7 @@ impl<'a> Renderer<'a> {
             camera_globals,
             shadow_globals,
             overhead_globals,
+            reflection_globals,
             overhead_size,
             work,
             param_updates,
