@@ -941,18 +941,14 @@ impl Cx {
                 }
             }
         }
-        let optional: Vec<String> = get("optional")
-            .map(|v| self.names(v, "passes.optional"))
-            .unwrap_or_default()
-            .into_iter()
-            .map(|(r, _)| r)
-            .collect();
-        for o in &optional {
+        let optional_named = get("optional").map(|v| self.names(v, "passes.optional")).unwrap_or_default();
+        for (o, at) in &optional_named {
             if !reads.iter().any(|r| r.resource == *o) {
-                self.error(span.clone(), format!("pass `{name}` lists `{o}` as optional but does not read it")).hint =
+                self.error(at.clone(), format!("pass `{name}` lists `{o}` as optional but does not read it")).hint =
                     Some("an optional resource is one of the pass's `reads` or `inputs`".into());
             }
         }
+        let optional: Vec<String> = optional_named.into_iter().map(|(r, _)| r).collect();
         if let Some(v) = get("outputs") {
             if let Some(t) = self.table(v, "passes.outputs") {
                 for (binding, res) in t.iter() {
@@ -967,14 +963,14 @@ impl Cx {
                 }
             }
         }
-        let swap: Vec<String> =
-            get("swap").map(|v| self.names(v, "passes.swap")).unwrap_or_default().into_iter().map(|(r, _)| r).collect();
-        for s in &swap {
-            if !writes.iter().any(|w| w.resource == *s) {
-                self.error(span.clone(), format!("pass `{name}` swaps `{s}`, which it does not write")).hint =
+        let swap_named = get("swap").map(|v| self.names(v, "passes.swap")).unwrap_or_default();
+        for (sw, at) in &swap_named {
+            if !writes.iter().any(|w| w.resource == *sw) {
+                self.error(at.clone(), format!("pass `{name}` swaps `{sw}`, which it does not write")).hint =
                     Some("a pass swaps the history targets it writes (under `writes` or `outputs`)".into());
             }
         }
+        let swap: Vec<String> = swap_named.into_iter().map(|(r, _)| r).collect();
         let mut features = Vec::new();
         if let Some(v) = get("features") {
             if let Some(t) = self.table(v, "passes.features") {
