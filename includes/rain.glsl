@@ -8,9 +8,11 @@
 //          wind and drag rate k (fall); a drop's head position, velocity, radius and the
 //          shutter time (streak); a billboard corner, a world position and the artist's
 //          shading parameters (shading); frame.camera_pos, frame.proj, frame.viewport,
-//          frame.sun_* and frame.point_lights (lights); frame.lightning (flash opacity).
+//          frame.sun_* and frame.point_lights (lights); frame.lightning (flash opacity);
+//          frame.overhead_view_proj and the rain-occlusion depth map (occlusion).
 // outputs: RAIN_GRAVITY, RAIN_MIN_HALF_WIDTH_PIXELS, struct RainVolume, rain_volume,
-//          rain_wrap, rain_finite, rain_drop_radius, rain_drop_drag, rain_terminal_velocity,
+//          rain_wrap, rain_finite, RAIN_OCCLUSION_BIAS, rain_occluded, rain_drop_radius,
+//          rain_drop_drag, rain_terminal_velocity,
 //          rain_pixel_size, struct RainStreak, rain_streak, rain_streak_shape,
 //          rain_streak_fresnel, rain_volume_fade, rain_scatter_phase, rain_light_spread,
 //          rain_lights, rain_lightning_opacity, rain_milk.
@@ -25,7 +27,9 @@
 //          returns a zero or non-finite half-extent: a drop seen along its motion (or with zero
 //          velocity or shutter) is a round billboard of its radius, and a drop thinner than
 //          RAIN_MIN_HALF_WIDTH_PIXELS is drawn that wide with a coverage below 1, by which the
-//          material makes it fainter; radius 0 is an unborn drop and draws nothing. Shading
+//          material makes it fainter; radius 0 is an unborn drop and draws nothing.
+//          rain_occluded is false outside the overhead view (beside or above the scene's
+//          bounds) and for a non-finite point. Shading
 //          outputs are >= 0 and finite, opacities in [0, 1].
 
 #include "math.glsl"
@@ -47,6 +51,12 @@ const uint RAIN_SALT_BIRTH_Y = 13u;
 const uint RAIN_SALT_BIRTH_Z = 14u;
 const uint RAIN_SALT_RESPAWN_X = 15u;
 const uint RAIN_SALT_RESPAWN_Z = 16u;
+const uint RAIN_SALT_SHELTER_X = 18u;
+const uint RAIN_SALT_SHELTER_Z = 19u;
+
+// How far below an occluder's top surface a drop must be to count as under it, metres: more
+// than the depth map's rounding and the slope of a surface across one texel of a few cm.
+const float RAIN_OCCLUSION_BIAS = 0.05;
 
 // The box of rain around the camera: drops live in [low, high).
 struct RainVolume {
@@ -76,6 +86,38 @@ vec2 rain_wrap(vec2 x, vec2 low, vec2 high) {
 
 bool rain_finite(vec3 v) {
     return !(any(isnan(v)) || any(isinf(v)));
+}
+
+// Whether `world_pos` is under something: its depth in the overhead view (orthographic, straight
+// down: frame.overhead_view_proj, depth 0 at the top of the scene, 1 at its bottom) is greater
+// than what the rain-occlusion map `occlusion` holds there, by more than RAIN_OCCLUSION_BIAS.
+// The map's uv is NDC * 0.5 + 0.5 (the projection flips y as every view's does, so the rows
+// match the rasterised map's). Conservative at edges: the nearest 2x2 texels, the highest of
+// them counts, so a drop half a texel beside an awning's edge is under it too. The ground is
+// below every drop (they are recycled when they reach it), so it never occludes.
+bool rain_occluded(sampler2D occlusion, vec3 world_pos) {
+    vec4 clip = frame.overhead_view_proj * vec4(world_pos, 1.0);
+    if (!(abs(clip.w) > 1e-6) || !rain_finite(clip.xyz)) {
+        return false;
+    }
+    vec3 ndc = clip.xyz / clip.w;
+    vec2 uv = ndc.xy * 0.5 + 0.5;
+    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0))) || ndc.z <= 0.0) {
+        return false;
+    }
+    ivec2 size = textureSize(occlusion, 0);
+    ivec2 base = ivec2(floor(uv * vec2(size) - 0.5));
+    float top = 1.0;
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 2; ++i) {
+            ivec2 t = clamp(base + ivec2(i, j), ivec2(0), size - 1);
+            top = min(top, texelFetch(occlusion, t, 0).r);
+        }
+    }
+    // World metres to depth units: the view looks along -y, so depth changes by
+    // |d ndc.z / d y| per metre.
+    float bias = RAIN_OCCLUSION_BIAS * abs(frame.overhead_view_proj[1][2]);
+    return ndc.z > top + bias;
 }
 
 // A drop's radius: `mean` times a factor in [0.6, 1.4) that belongs to the drop (its index

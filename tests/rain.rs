@@ -7,7 +7,8 @@
 //! still renders steady rain that moves at its terminal velocity while the wind changes (the
 //! same test fails with an explicit Euler step); and the drop count sizes the particle buffer
 //! in the frame graph, 32 bytes a drop, while the drops past the count at each time draw
-//! nothing.
+//! nothing; and no drop is drawn under the scene's awning (the overhead occlusion map), at 30
+//! or at 15 frames per second, while the open street beside it has rain.
 
 mod common;
 
@@ -352,5 +353,93 @@ fn drops_past_the_count_at_this_time_are_not_drawn() {
     assert!(fractions[..3].iter().all(|f| *f > 0.04), "rain before the key: {fractions:?}");
     for (n, (a, b)) in with.iter().zip(&without).enumerate().skip(3) {
         assert!(a.pixels == b.pixels, "frame {n} still shows rain with the count at 0");
+    }
+}
+
+/// The awning's footprint in the scene, x and z ranges in metres, and the height of its
+/// underside (the box mesh spans x and z in [-0.5, 0.5] and y in [0, 1] before its scale).
+fn awning(scene: &Scene) -> ([f64; 2], [f64; 2], f64) {
+    let o = scene.objects.iter().find(|o| o.name == "awning").expect("the rain scene has an awning");
+    let (p, s) = (o.position.map(f64::from), o.scale.map(f64::from));
+    ([p[0] - s[0] / 2.0, p[0] + s[0] / 2.0], [p[2] - s[2] / 2.0, p[2] + s[2] / 2.0], p[1])
+}
+
+/// Where the view ray through the centre of pixel (x, y) meets the ground (y = 0), from the
+/// scene's first camera key (the inverse of `project`); None for a ray that does not go down.
+fn ground_hit(scene: &Scene, x: usize, y: usize) -> Option<[f64; 3]> {
+    let [w, h] = SIZE.map(f64::from);
+    let key = &scene.camera.keys[0];
+    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let norm = |a: [f64; 3]| {
+        let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let forward = norm(sub(target, eye));
+    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
+    let up = cross(right, forward);
+    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
+    let ndc = (2.0 * (x as f64 + 0.5) / w - 1.0, 1.0 - 2.0 * (y as f64 + 0.5) / h);
+    let (a, b) = (ndc.0 * (w / h) / f, ndc.1 / f);
+    let d: Vec<f64> = (0..3).map(|i| forward[i] + a * right[i] + b * up[i]).collect();
+    if d[1] >= -1e-6 {
+        return None;
+    }
+    let t = -eye[1] / d[1];
+    Some([eye[0] + t * d[0], 0.0, eye[2] + t * d[2]])
+}
+
+/// The rain under the awning and beside it, seen by a camera standing under the awning looking
+/// out at the open street: the mean light the rain adds and the fraction of rain pixels over the
+/// pixels whose view ray stays under the awning all the way to the ground (it ends at least
+/// `margin` inside the footprint: the camera is under it too, the footprint is convex and the
+/// ray below its underside), and the same over those whose ray reaches the ground in the open,
+/// at least a metre past the awning's front edge.
+fn rain_under_and_beside_the_awning(rate: f32, count: i64) -> ((f64, f64), (f64, f64)) {
+    let mut scene = with_rain_param(rain_scene(), "count", SceneValue::Int(count));
+    scene.rate = rate;
+    let (xs, zs, underside) = awning(&scene);
+    let key = &mut scene.camera.keys[0];
+    key.position = [((xs[0] + xs[1]) / 2.0) as f32, 1.2, (zs[0] + 1.5) as f32];
+    key.target = [((xs[0] + xs[1]) / 2.0) as f32, 0.0, (zs[1] + 1.5) as f32];
+    assert!(f64::from(key.position[1]) < underside, "the camera stands under the awning");
+    scene.camera.keys.truncate(1);
+    let with = frames(&scene);
+    let without = frames(&without_rain(scene.clone()));
+    let last = with.len() - 1;
+    let added = rain_added(&with[last], &without[last]);
+    let margin = 0.4;
+    let inside = |p: [f64; 3], m: f64| p[0] > xs[0] + m && p[0] < xs[1] - m && p[2] > zs[0] + m && p[2] < zs[1] - m;
+    let [w, h] = SIZE.map(|v| v as usize);
+    let (mut under, mut open) = (Vec::new(), Vec::new());
+    for (i, d) in added.iter().enumerate() {
+        match ground_hit(&scene, i % w, i / w) {
+            Some(p) if inside(p, margin) => under.push(*d),
+            Some(p) if p[2] > zs[1] + 1.0 && p[2] < zs[1] + 12.0 => open.push(*d),
+            _ => {}
+        }
+    }
+    assert!(under.len() > w * h / 10 && open.len() > w * h / 20, "regions: {} and {} pixels", under.len(), open.len());
+    let stats = |v: &[f64]| (v.iter().map(|d| d.max(0.0)).sum::<f64>() / v.len() as f64, rain_fraction(v));
+    (stats(&under), stats(&open))
+}
+
+#[test]
+fn no_rain_falls_under_the_awning() {
+    // 48,000 drops in the box around the camera (about 14 a cubic metre): without the occlusion
+    // map a hundred of them would be in view under the awning at any time.
+    for (rate, count) in [(30.0, 48_000), (15.0, 48_000)] {
+        let ((under_mean, under_fraction), (open_mean, open_fraction)) = rain_under_and_beside_the_awning(rate, count);
+        eprintln!(
+            "{rate} fps, {count} drops: under the awning the rain adds {under_mean:.4} on average, {:.3}% of \
+             the pixels rain; beside it {open_mean:.3}, {:.2}%",
+            100.0 * under_fraction,
+            100.0 * open_fraction
+        );
+        assert!(open_fraction > 0.02, "rain in the open at {rate} fps: {:.2}%", 100.0 * open_fraction);
+        assert!(under_fraction == 0.0, "rain under the awning at {rate} fps: {:.3}%", 100.0 * under_fraction);
+        assert!(under_mean < 0.01 * open_mean, "light under the awning at {rate} fps: {under_mean:.4}, {open_mean:.3}");
     }
 }

@@ -384,7 +384,7 @@ mod tests {
         let (at, size) = block_offsets(FRAME_GLOBALS);
         assert_eq!(size, FRAME_GLOBALS_SIZE);
         assert_eq!(at["view"], 0);
-        assert_eq!(at["camera_pos"], 320);
+        assert_eq!(at["camera_pos"], 384);
         assert_eq!(at["point_lights"] + 16 * 2 * MAX_POINT_LIGHTS as u32, size);
         assert_eq!(draw_data(&Mat4::IDENTITY, [1.0, 0.0]).len(), DRAW_DATA_SIZE as usize);
     }

@@ -237,8 +237,11 @@ fn first_frame(pack: &Arc<Pack>, scene: &Scene) -> Rgba8Image {
 #[test]
 fn the_lamps_glow_with_smooth_halos_and_nothing_else_changes() {
     let path = support::repo_root().join("scenes/toyshop/scene.toml");
-    let scene = downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()));
+    let mut scene = downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()));
     assert!(scene.enables("glow"), "the ToyShop frame has its glow on");
+    // The raindrops add light (and glow) all over the frame and move from frame to frame: the
+    // glow is measured on the corner without them.
+    scene.effects.retain(|e| e.name != "rain");
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = scene_pack(dir.path(), &scene);
     let mut plain_scene = scene.clone();

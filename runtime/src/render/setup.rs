@@ -793,7 +793,14 @@ impl<'a> Renderer<'a> {
                         };
                     }
                     let r = fp.reads.iter().find(|r| r.binding == b.name)?;
-                    let sampler = if r.repeat { &samplers.material } else { &samplers.target };
+                    // Depth formats need not support linear filtering (lavapipe's do not).
+                    let sampler = if r.repeat {
+                        &samplers.material
+                    } else if r.format.is_some_and(TargetFormat::is_depth) {
+                        &samplers.lightmap
+                    } else {
+                        &samplers.target
+                    };
                     Some(match (image_of(r.resource), b.kind) {
                         (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
                         (Some(image), _) => Bound::Texture(image, sampler),

@@ -4,7 +4,7 @@
 // include particles bfdfc2cb (4 of 4 functions)
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (0 of 4 functions)
-// include rain e31c7aeb (6 of 16 functions)
+// include rain 6e09eaa7 (7 of 17 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -53,6 +53,7 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float ground; // offset 44 (float)
     float radius; // offset 48 (float)
 } params;
+layout(set = 1, binding = 2) uniform sampler2D occlusion;
 layout(push_constant) uniform Dispatch {
     uvec4 size;  // xy lattice size, z step index, w substep
     vec4 args;   // per-dispatch arguments (dt, ...)
@@ -77,7 +78,7 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 1, binding = 1, std430) buffer drops_buffer { Particle drops[]; };
 
-#line 26 "materials/rain/rain_simulate.toml"
+#line 30 "materials/rain/rain_simulate.toml"
 // Anywhere in the box, already at terminal velocity: the rain is steady from the first frame.
 Particle rain_drop_anywhere(uint i, RainVolume box, vec3 terminal, float radius) {
     vec3 u = vec3(particle_random(i, 0u, RAIN_SALT_BIRTH_X), particle_random(i, 0u, RAIN_SALT_BIRTH_Y),
@@ -128,6 +129,18 @@ void kernel(uvec3 id) {
         x.xz = mix(box.low.xz, box.high.xz,
                    vec2(particle_random(i, frame_index, RAIN_SALT_RESPAWN_X), particle_random(i, frame_index, RAIN_SALT_RESPAWN_Z)));
         v = terminal;
+    }
+    if (rain_occluded(occlusion, x)) {
+        // Under an awning or a roof: a new drop at the top of the box, somewhere else. Where
+        // that is sheltered too (the box's top is indoors) it waits there with size 0, drawing
+        // nothing, and tries again next frame.
+        x = vec3(mix(box.low.x, box.high.x, particle_random(i, frame_index, RAIN_SALT_SHELTER_X)),
+                 box.high.y - 1e-3 * height,
+                 mix(box.low.z, box.high.z, particle_random(i, frame_index, RAIN_SALT_SHELTER_Z)));
+        v = terminal;
+        if (rain_occluded(occlusion, x)) {
+            radius = 0.0;
+        }
     }
     float fallen = clamp((box.high.y - x.y) / height, 1e-3, 0.999);
     drops[i] = Particle(vec4(x, radius), vec4(v, fallen));
