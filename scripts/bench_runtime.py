@@ -52,7 +52,8 @@ def measure(args):
         runs.append({
             "size": size,
             "report": report,
-            "frame": base64.b64encode(frame.read_bytes()).decode() if frame.exists() else None,
+            # One frame per device, of the first size: enough to compare devices, small to keep.
+            "frame": base64.b64encode(frame.read_bytes()).decode() if frame.exists() and not runs else None,
         })
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"scene": args.scene, "frames": args.frames, "runs": runs}, indent=1))
