@@ -439,3 +439,112 @@ params = {{ offset = 0.0 }}
     let ratio = f64::from(s_bottom - s_top) / f64::from(r_bottom - r_top);
     assert!((1.4..2.6).contains(&ratio), "stretch 2 draws {s_top}..{s_bottom}, stretch 1 {r_top}..{r_bottom}");
 }
+
+/// A scene pass from the cube view: three glowing boxes around a point rendered into the six
+/// faces of a cube target, then looked up by direction with a `samplerCube`. Each box sits off
+/// its axis towards one side, so the lookups on either side of the axis show that each face is
+/// the right way up and the right way round, not only that it faces the right way.
+#[test]
+fn a_cube_view_renders_the_six_faces_around_a_point() {
+    let dir = repo().join("target/test-cube");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("effects")).unwrap();
+    let box_object = |name: &str, at: [f32; 3], colour: [f32; 3]| {
+        format!(
+            "[[objects]]\nname = \"{name}\"\nmesh = \"../../scenes/test_shadow/meshes/box.obj\"\nmaterial = \"emissive_light\"\n\
+             features = {{ fog = false }}\nposition = {at:?}\ncasts_shadow = false\n\
+             params = {{ emission = {colour:?}, intensity = 2.0, edge_dimming = 0.0 }}\n\n"
+        )
+    };
+    let scene_text = format!(
+        "[scene]\nname = \"cube\"\nresolution = [128, 16]\nframes = 1\nlibrary = [\"effects\"]\n\n[camera]\nfov = 50\n\n\
+         [[camera.keys]]\ntime = 0.0\nposition = [0.0, 1.0, -8.0]\ntarget = [0.0, 1.0, 0.0]\n\n{}{}{}\
+         [effects.street]\nshadows = false\n\n[effects.tonemap]\n\n[effects.environment]\n",
+        box_object("red", [3.0, 1.0, 0.5], [1.0, 0.0, 0.0]),
+        box_object("green", [0.5, 3.0, 0.5], [0.0, 1.0, 0.0]),
+        box_object("blue", [0.0, 0.5, -3.0], [0.0, 0.0, 1.0]),
+    );
+    std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
+    std::fs::write(
+        dir.join("effects/environment.effect.toml"),
+        r#"[effect]
+description = "The surroundings of a point in a cube map, looked up in four directions"
+stage = "display"
+
+[targets.env]
+format = "rgba16f"
+size = [32, 32]
+cube = true
+
+[targets.env_depth]
+format = "d32f"
+size = [32, 32]
+cube = true
+
+[[passes]]
+name = "faces"
+kind = "scene"
+material_pass = "main"
+view = "cube"
+args = [0.0, 1.0, 0.0]
+writes = ["env", "env_depth"]
+clear = { env = [0.0, 0.0, 0.0, 0.0], env_depth = 1.0 }
+
+[[passes]]
+name = "look"
+kind = "fullscreen"
+material = "look_around"
+inputs = { env = "env" }
+writes = ["display"]
+"#,
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("effects/look_around.toml"),
+        r#"[material]
+domain = "fullscreen"
+description = "Eight directions of a cube map, one eighth of the frame each"
+
+[params]
+env = { type = "texture_cube", default = "black", doc = "The cube map" }
+
+[fragment]
+code = '''
+vec4 fullscreen(FullscreenIn f) {
+    const vec3 dirs[8] = vec3[8](vec3(1.0, 0.15, 0.15), vec3(1.0, 0.15, -0.15), vec3(1.0, -0.15, 0.15),
+        vec3(0.15, 1.0, 0.15), vec3(0.15, 1.0, -0.15), vec3(-0.15, 1.0, 0.15), vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, 1.0));
+    vec3 d = dirs[min(int(f.uv.x * 8.0), 7)];
+    return vec4(min(texture(env, d).rgb * 8.0, vec3(1.0)), 1.0);
+}
+'''
+"#,
+    )
+    .unwrap();
+    let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
+    let (pack, _tmp) = build(&scene, "cube");
+    let options = RenderOptions { keep_frames: true, ..RenderOptions::default() };
+    let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
+    let eighth = |q: u32| -> [f64; 3] {
+        let mut sum = [0.0; 3];
+        let mut n = 0.0;
+        for y in 0..frame.height {
+            for x in q * frame.width / 8 + 2..(q + 1) * frame.width / 8 - 2 {
+                let i = ((y * frame.width + x) * 4) as usize;
+                for (s, p) in sum.iter_mut().zip(&frame.pixels[i..i + 3]) {
+                    *s += f64::from(*p);
+                }
+                n += 1.0;
+            }
+        }
+        sum.map(|s| s / n)
+    };
+    let seen: Vec<[f64; 3]> = (0..8).map(eighth).collect();
+    let _ = std::fs::remove_dir_all(&dir);
+    let only = |c: [f64; 3], k: usize| c[k] > 100.0 && (0..3).all(|j| j == k || c[j] < 20.0);
+    let dark = |c: [f64; 3]| c.iter().all(|v| *v < 20.0);
+    assert!(only(seen[0], 0), "+x, up and towards +z: the red box; {seen:?}");
+    assert!(dark(seen[1]) && dark(seen[2]), "+x towards -z or below: nothing; {seen:?}");
+    assert!(only(seen[3], 1), "up, towards +x and +z: the green box; {seen:?}");
+    assert!(dark(seen[4]) && dark(seen[5]), "up towards -z or -x: nothing; {seen:?}");
+    assert!(only(seen[6], 2) && dark(seen[7]), "-z: the blue box, +z nothing; {seen:?}");
+}

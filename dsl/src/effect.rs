@@ -298,10 +298,13 @@ pub enum View {
     /// material's `reflection` pass mirrors its geometry about the horizontal plane at that
     /// height and stretches it vertically (the streaky reflections of a wet street).
     Reflection,
+    /// The six 90° faces of a cube from the point `args = [x, y, z]`, each into its layer of
+    /// the cube targets the pass writes (an environment map).
+    Cube,
 }
 
 impl View {
-    pub const ALL: [View; 4] = [View::Camera, View::ShadowLight, View::Overhead, View::Reflection];
+    pub const ALL: [View; 5] = [View::Camera, View::ShadowLight, View::Overhead, View::Reflection, View::Cube];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -309,6 +312,7 @@ impl View {
             Self::ShadowLight => "shadow_light",
             Self::Overhead => "overhead",
             Self::Reflection => "reflection",
+            Self::Cube => "cube",
         }
     }
 }

@@ -698,7 +698,18 @@ pub fn resolve(
                     diags.push(unknown(effect, w));
                     continue;
                 };
+                let cube_view = matches!(pass.kind, PassKind::Scene { view: View::Cube, .. });
                 let problem = match &declared[di].decl {
+                    ResourceDecl::Target(t) if t.cube && !cube_view => Some((
+                        "a cube target",
+                        "only a scene pass drawn from the `cube` view renders into a cube's faces",
+                        "a cube target",
+                    )),
+                    ResourceDecl::Target(t) if !t.cube && cube_view => Some((
+                        t.format.name(),
+                        "a pass drawn from the `cube` view renders into cube targets only",
+                        "not a cube target",
+                    )),
                     ResourceDecl::Target(t) => format_problem(&pass.kind, t.format)
                         .map(|m| (t.format.name(), m, "format does not suit the pass")),
                     ResourceDecl::Buffer(_) => (!matches!(pass.kind, PassKind::Compute { .. })).then_some((

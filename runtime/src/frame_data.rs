@@ -164,6 +164,26 @@ pub fn overhead_view(bounds: (Vec3, Vec3)) -> View {
     View { eye, view, proj: Mat4::orthographic(-half, half, -half, half, 0.0, depth) }
 }
 
+/// The view of cube face `face` (+x, -x, +y, -y, +z, -z, Vulkan's layer order) from `origin`:
+/// a 90° square frustum looking along the face's axis, oriented so that the face's image, as
+/// rendered, is the texels a `samplerCube` returns for directions through that face.
+pub fn cube_face_view(origin: Vec3, face: u32, near: f32, far: f32) -> View {
+    // (direction, up) of each face: up is the direction of the face's first texel row.
+    let (dir, up) = match face {
+        0 => (Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)),
+        1 => (Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)),
+        2 => (Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, -1.0)),
+        3 => (Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)),
+        4 => (Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 0.0)),
+        _ => (Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 1.0, 0.0)),
+    };
+    let view = Mat4::look_at(origin, origin + dir, up);
+    let mut proj = Mat4::perspective(90.0, 1.0, near.max(1e-3), far.max(near + 1e-3));
+    // A cube map's faces are seen from inside: mirrored left to right against a camera's image.
+    proj.cols[0][0] = -proj.cols[0][0];
+    View { eye: origin, view, proj }
+}
+
 /// Everything frame-dependent that goes into `FrameGlobals`.
 pub struct FrameInputs<'a> {
     pub scene: &'a Scene,

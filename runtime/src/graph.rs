@@ -20,7 +20,7 @@ use downpour_dsl::frame::{self, PlanPass};
 
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, BufferLocation, ColorAttachment, CommandRecorder, DepthAttachment, Device,
-    GpuTimer, Image, ImageDesc, RenderingDesc, Result, RuntimeError,
+    GpuTimer, Image, ImageDesc, ImageView, RenderingDesc, Result, RuntimeError, ViewDesc,
 };
 
 /// The size of a target, relative to the frame's output.
@@ -43,11 +43,18 @@ pub struct TargetDesc {
     /// An image kept from frame to frame: zero when created, each frame's first use sees what
     /// the last frame left (buffers always are).
     pub persistent: bool,
+    /// A cube map of six square faces (the size's width), rendered face by face.
+    pub cube: bool,
 }
 
 impl TargetDesc {
     pub fn new(name: impl Into<String>, format: vk::Format, size: TargetSize) -> Self {
-        Self { name: name.into(), format, size, buffer: None, persistent: false }
+        Self { name: name.into(), format, size, buffer: None, persistent: false, cube: false }
+    }
+
+    /// The same target as a cube map.
+    pub fn cube(self) -> Self {
+        Self { cube: true, ..self }
     }
 
     /// The same target, kept from frame to frame.
@@ -63,6 +70,7 @@ impl TargetDesc {
             size: TargetSize::Full,
             buffer: Some(bytes.max(4)),
             persistent: true,
+            cube: false,
         }
     }
 
@@ -99,11 +107,19 @@ pub struct PassDecl {
     pub name: String,
     pub reads: Vec<TargetUse>,
     pub writes: Vec<TargetUse>,
+    /// Renderings of the pass: 6 for one into each face of cube attachments, else 1.
+    pub faces: u32,
 }
 
 impl PassDecl {
     pub fn new(name: impl Into<String>) -> Self {
-        Self { name: name.into(), reads: Vec::new(), writes: Vec::new() }
+        Self { name: name.into(), reads: Vec::new(), writes: Vec::new(), faces: 1 }
+    }
+
+    /// Renders six times, once into each face of its (cube) attachments.
+    pub fn cube_faces(mut self) -> Self {
+        self.faces = 6;
+        self
     }
 
     /// Sampled in the fragment shader.
@@ -231,7 +247,11 @@ impl GraphBuilder {
                 None
             } else {
                 let extent = desc.extent(self.output_extent);
-                let image_desc = ImageDesc::flat(desc.format, extent.width, extent.height, usage);
+                let image_desc = if desc.cube {
+                    ImageDesc::cube(desc.format, extent.width, usage)
+                } else {
+                    ImageDesc::flat(desc.format, extent.width, extent.height, usage)
+                };
                 Some(Image::new(device, &desc.name, image_desc)?)
             });
         }
@@ -259,8 +279,19 @@ impl GraphBuilder {
         // Where each persistent resource was left: after the clear, a transfer write.
         let last =
             self.targets.iter().map(|t| if t.persistent { Access::TransferWrite } else { Access::Nothing }).collect();
+        // Each face of a cube image as a 2D view, for rendering into it.
+        let mut faces = Vec::with_capacity(images.len());
+        for (desc, image) in self.targets.iter().zip(&images) {
+            faces.push(match (desc.cube, image) {
+                (true, Some(image)) => {
+                    (0..6).map(|f| image.create_view(ViewDesc::layer(f))).collect::<Result<Vec<_>>>()?
+                }
+                _ => Vec::new(),
+            });
+        }
         Ok(FrameGraph {
             targets: self.targets,
+            faces,
             images,
             buffers,
             passes: self.passes,
@@ -338,6 +369,8 @@ pub struct FrameGraph {
     targets: Vec<TargetDesc>,
     images: Vec<Option<Image>>,
     buffers: Vec<Option<Buffer>>,
+    /// The face views of each cube image (empty for other targets).
+    faces: Vec<Vec<ImageView>>,
     /// The access each persistent resource was left in by the last frame.
     last: std::cell::RefCell<Vec<Access>>,
     passes: Vec<PassDecl>,
@@ -390,7 +423,7 @@ impl FrameGraph {
         &self,
         rec: &mut CommandRecorder,
         mut timer: Option<&mut GpuTimer>,
-        mut record: impl FnMut(PassId, &mut CommandRecorder) -> Result<()>,
+        mut record: impl FnMut(PassId, u32, &mut CommandRecorder) -> Result<()>,
     ) -> Result<()> {
         if let Some(t) = timer.as_deref_mut() {
             t.reset(rec);
@@ -416,13 +449,15 @@ impl FrameGraph {
             if let Some(t) = timer.as_deref_mut() {
                 t.begin(rec, &pass.name)?;
             }
-            let rendering = self.rendering(pass)?;
-            if let Some((extent, color, depth)) = &rendering {
-                rec.begin_rendering(&RenderingDesc { extent: *extent, color, depth: *depth });
-            }
-            record(pass_id, rec)?;
-            if rendering.is_some() {
-                rec.end_rendering();
+            for face in 0..pass.faces {
+                let rendering = self.rendering(pass, face)?;
+                if let Some((extent, color, depth)) = &rendering {
+                    rec.begin_rendering(&RenderingDesc { extent: *extent, color, depth: *depth });
+                }
+                record(pass_id, face, rec)?;
+                if rendering.is_some() {
+                    rec.end_rendering();
+                }
             }
             if let Some(t) = timer.as_deref_mut() {
                 t.end(rec, &pass.name)?;
@@ -449,6 +484,7 @@ impl FrameGraph {
     fn rendering(
         &self,
         pass: &PassDecl,
+        face: u32,
     ) -> Result<Option<(vk::Extent2D, Vec<ColorAttachment>, Option<DepthAttachment>)>> {
         let mut color = Vec::new();
         let mut depth = None;
@@ -458,11 +494,14 @@ impl FrameGraph {
                 continue;
             }
             let image = self.require(w.target)?;
+            // A cube attachment renders into the pass's current face.
+            let view = match self.faces[w.target.0].get(face as usize) {
+                Some(v) => v.raw(),
+                None => image.view(),
+            };
             match w.access {
-                Access::ColorAttachmentWrite => color.push(ColorAttachment { view: image.view(), clear: w.clear }),
-                Access::DepthAttachmentWrite => {
-                    depth = Some(DepthAttachment { view: image.view(), clear: w.clear.map(|c| c[0]) })
-                }
+                Access::ColorAttachmentWrite => color.push(ColorAttachment { view, clear: w.clear }),
+                Access::DepthAttachmentWrite => depth = Some(DepthAttachment { view, clear: w.clear.map(|c| c[0]) }),
                 _ => continue,
             }
             let e = image.extent();

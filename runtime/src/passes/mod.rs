@@ -116,8 +116,16 @@ pub struct Pairs(pub Vec<std::cell::Cell<u8>>);
 pub enum Work {
     Draw(Draw),
     Dispatch(Dispatch),
-    Copy { from: TargetId, to: TargetId },
-    Rounds { count: u32, body: Vec<Work> },
+    Copy {
+        from: TargetId,
+        to: TargetId,
+    },
+    Rounds {
+        count: u32,
+        body: Vec<Work>,
+    },
+    /// The work of each face of a pass drawn into a cube (the face being rendered picks).
+    Faces(Vec<Vec<Work>>),
 }
 
 /// The frame's clock, for the push constants of dispatches.
@@ -175,6 +183,8 @@ pub struct Recording<'r> {
     pub graph: &'r FrameGraph,
     pub pairs: &'r Pairs,
     pub clock: Clock,
+    /// The cube face being rendered (0 for other passes).
+    pub face: u32,
 }
 
 /// Records a pass's work in order.
@@ -194,6 +204,11 @@ pub fn record_work<'b>(
                 }
             }
             Work::Dispatch(d) => record_dispatch(rec, r, d)?,
+            Work::Faces(faces) => {
+                if let Some(work) = faces.get(r.face as usize) {
+                    record_work(rec, r, work, mesh)?;
+                }
+            }
         }
     }
     Ok(())

@@ -33,6 +33,13 @@ impl Renderer<'_> {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
+        for (buffers, origin, size) in &mut self.cube_globals {
+            let inputs = FrameInputs { viewport: [*size, *size], ..inputs };
+            for (face, buffer) in buffers.iter_mut().enumerate() {
+                let view = frame_data::cube_face_view(*origin, face as u32, scene.camera.near, scene.camera.far);
+                buffer.write(0, &frame_data::frame_globals(&inputs, &view))?;
+            }
+        }
         for (buffer, reflection) in &mut self.reflection_globals {
             let inputs = FrameInputs { reflection: *reflection, ..inputs };
             buffer.write(0, &frame_data::frame_globals(&inputs, &camera))?;
@@ -51,11 +58,12 @@ impl Renderer<'_> {
                 graph: &this.graph,
                 pairs: &this.pairs,
                 clock: Clock { frame_index: index, time, dt: 1.0 / rate },
+                face: 0,
             };
             let mesh = |m: usize| this.meshes.get(m).map(|mesh| &mesh.buffer);
-            this.graph.execute(rec, timer.as_mut(), |pass, rec| {
+            this.graph.execute(rec, timer.as_mut(), |pass, face, rec| {
                 let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
-                record_work(rec, &recording, work, &mesh)
+                record_work(rec, &Recording { face, ..recording }, work, &mesh)
             })?;
             rec.copy_image_to_buffer(display, &this.readback);
             rec.memory_barrier(Access::TransferWrite, Access::HostRead);

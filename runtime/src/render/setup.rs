@@ -65,6 +65,8 @@ pub(super) struct Renderer<'a> {
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
     pub(super) overhead_globals: Buffer,
+    /// The six faces' frame globals of each pass into a cube, with its centre and face size.
+    pub(super) cube_globals: Vec<(Vec<Buffer>, Vec3, u32)>,
     /// The frame globals of each reflection view, with its plane and stretch.
     pub(super) reflection_globals: Vec<(Buffer, [f32; 2])>,
     /// The target size of the passes drawn from overhead, when there are any.
@@ -292,12 +294,14 @@ impl<'a> Renderer<'a> {
             }
             targets.push(Some(builder.target(match &r.decl {
                 ResourceDecl::Target(t) => {
-                    let desc = TargetDesc::new(r.name.clone(), target_format(t.format), graph_size(t.size));
+                    let mut desc = TargetDesc::new(r.name.clone(), target_format(t.format), graph_size(t.size));
                     if t.persistent {
-                        desc.persistent()
-                    } else {
-                        desc
+                        desc = desc.persistent();
                     }
+                    if t.cube {
+                        desc = desc.cube();
+                    }
+                    desc
                 }
                 ResourceDecl::Buffer(_) => TargetDesc::buffer(r.name.clone(), r.bytes),
             })));
@@ -359,6 +363,9 @@ impl<'a> Renderer<'a> {
         for &p in &frame.order {
             let fp = &frame.passes[p];
             let mut decl = PassDecl::new(fp.name.clone());
+            if let PassKind::Scene { view: View::Cube, .. } = fp.pass.kind {
+                decl = decl.cube_faces();
+            }
             let compute = matches!(fp.pass.kind, PassKind::Compute { .. });
             if let PassKind::Copy = fp.pass.kind {
                 // Frame resolution checked one read and one write of one format and size.
@@ -542,6 +549,47 @@ impl<'a> Renderer<'a> {
                 reflection_of.insert(p, reflection_globals.len());
                 let buffer = ubo(&format!("{} frame globals", fp.name), downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
                 reflection_globals.push((buffer, [arg(0, 0.0), arg(1, 1.0)]));
+            }
+        }
+        // Six globals blocks per pass into a cube: its `args` are the cube's centre.
+        let mut cube_of: HashMap<usize, usize> = HashMap::new();
+        let mut cube_globals: Vec<(Vec<Buffer>, Vec3, u32)> = Vec::new();
+        for &p in &frame.order {
+            let fp = &frame.passes[p];
+            if let PassKind::Scene { view: View::Cube, .. } = fp.pass.kind {
+                let effect = &frame.effects[fp.effect];
+                let values = effect.values_at(0.0);
+                let mut origin = [0.0f32; 3];
+                let numbers: Vec<f64> = fp
+                    .pass
+                    .args
+                    .iter()
+                    .flat_map(|a| match a {
+                        PassParam::Const(v) => v.clone(),
+                        PassParam::Param(name) => effect
+                            .effect
+                            .params
+                            .iter()
+                            .position(|x| x.name == *name)
+                            .map(|j| values[j].clone())
+                            .unwrap_or_default(),
+                    })
+                    .collect();
+                for (o, v) in origin.iter_mut().zip(&numbers) {
+                    *o = *v as f32;
+                }
+                let size = fp
+                    .writes
+                    .first()
+                    .and_then(|(r, _)| frame.resources[*r].decl.target())
+                    .map_or(1, |t| t.size.extent(frame.output_size)[0]);
+                let buffers = (0..6)
+                    .map(|f| {
+                        ubo(&format!("{} face {f} frame globals", fp.name), downpour_dsl::layout::FRAME_GLOBALS_SIZE)
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                cube_of.insert(p, cube_globals.len());
+                cube_globals.push((buffers, Vec3::new(origin[0], origin[1], origin[2]), size));
             }
         }
         let overhead_size = frame.order.iter().find_map(|&p| {
@@ -755,15 +803,22 @@ impl<'a> Renderer<'a> {
                 .cloned()
                 .ok_or_else(|| RenderError::Scene(format!("permutation {} vanished from the pack", pl.desc.key)))?;
             let reflection = library.reflection(entry.layout).clone();
-            let globals = match fp.pass.kind {
+            let view_globals = match fp.pass.kind {
                 PassKind::Scene { view: View::ShadowLight, .. } => &shadow_globals,
                 PassKind::Scene { view: View::Overhead, .. } => &overhead_globals,
                 PassKind::Scene { view: View::Reflection, .. } => &reflection_globals[reflection_of[&pl.pass]].0,
                 _ => &camera_globals,
             };
             let pairs = variants_of(pl.pass);
-            let mut variants = Vec::with_capacity(1 << pairs.len());
-            for variant in 0..1usize << pairs.len() {
+            // A pass into a cube has one set of descriptor sets per face (its globals differ).
+            let cube = cube_of.get(&pl.pass).copied();
+            let count = if cube.is_some() { 6 } else { 1usize << pairs.len() };
+            let mut variants = Vec::with_capacity(count);
+            for variant in 0..count {
+                let globals = match cube {
+                    Some(c) => &cube_globals[c].0[variant],
+                    None => view_globals,
+                };
                 // The image of resource `r` a binding gets: a pair's current one for a read, the
                 // other for a write.
                 let image_for = |r: usize, write: bool| -> Option<TargetId> {
@@ -857,6 +912,21 @@ impl<'a> Renderer<'a> {
             }
             let sets = variants[0].clone();
             let draw = match pl.object {
+                Some(o) if cube.is_some() => {
+                    let mesh = object_mesh[&o];
+                    let per_face = variants
+                        .iter()
+                        .map(|sets| {
+                            vec![Work::Draw(Draw {
+                                pipeline: pl.desc,
+                                sets: sets.clone(),
+                                mesh: Some(mesh),
+                                vertex_count: meshes[mesh].vertex_count,
+                            })]
+                        })
+                        .collect();
+                    Work::Faces(per_face)
+                }
                 Some(o) => {
                     let mesh = object_mesh[&o];
                     Work::Draw(Draw {
@@ -964,6 +1034,7 @@ impl<'a> Renderer<'a> {
             shadow_globals,
             overhead_globals,
             reflection_globals,
+            cube_globals,
             overhead_size,
             work,
             param_updates,
