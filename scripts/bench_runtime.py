@@ -196,20 +196,22 @@ def report(args):
                 lines.append(f"| {e['effect']} | {e['bytes']} | {e['bytes'] / (1 << 20):.2f} |")
     # The same frame on two devices: builds with the same label prefix before `@`.
     pairs = [(a, b) for a in sets for b in sets if a[0] < b[0] and a[0].split("@")[0] == b[0].split("@")[0]]
+    rows = []
     if pairs:
-        lines += ["", "## The same frame on two devices", "",
-                  f"Frame {COMPARE_FRAME} of each run, compared per pixel (largest channel difference in 8-bit "
-                  "steps; a pixel fails above 6).", "",
-                  "| build | size | devices | failing pixels | mean abs. difference | largest difference |",
-                  "|---|---|---|---:|---:|---:|"]
         for (la, ra), (lb, rb) in pairs:
             for xa in ra[0]["runs"]:
                 for xb in rb[0]["runs"]:
                     if xa["size"] == xb["size"] and xa["frame"] and xb["frame"]:
                         d = image_difference(base64.b64decode(xa["frame"]), base64.b64decode(xb["frame"]))
-                        lines.append(f"| {la.split('@')[0]} | {xa['size']} | {xa['report']['device']} / "
-                                     f"{xb['report']['device']} | {100 * d['failing_fraction']:.3f}% | "
-                                     f"{d['mean_abs']:.3f} | {d['max']} |")
+                        rows.append(f"| {la.split('@')[0]} | {xa['size']} | {xa['report']['device']} / "
+                                    f"{xb['report']['device']} | {100 * d['failing_fraction']:.3f}% | "
+                                    f"{d['mean_abs']:.3f} | {d['max']} |")
+    if rows:
+        lines += ["", "## The same frame on two devices", "",
+                  f"Frame {COMPARE_FRAME} of each run, compared per pixel (largest channel difference in 8-bit "
+                  "steps; a pixel fails above 6).", "",
+                  "| build | size | devices | failing pixels | mean abs. difference | largest difference |",
+                  "|---|---|---|---:|---:|---:|"] + rows
     lines.append("")
     notes = Path(args.notes).read_text() if args.notes and Path(args.notes).is_file() else args.notes
     REPORT.write_text("\n".join(lines) + notes)
