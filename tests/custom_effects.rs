@@ -2,6 +2,8 @@
 //! an effect file and its material in the scene's own library folder) is built into a scene pack
 //! and rendered, and what it does to the pixels is checked against the same scene without it.
 
+mod common;
+
 use std::path::Path;
 use std::sync::Arc;
 
@@ -101,29 +103,6 @@ fn build(scene: &Scene, name: &str) -> (Arc<Pack>, tempfile::TempDir) {
     (Arc::new(Pack::read(&options.out).unwrap()), dir)
 }
 
-/// Where a world point lands in a `w`×`h` image from the scene's first camera key.
-fn project(scene: &Scene, p: [f64; 3], w: u32, h: u32) -> (f64, f64) {
-    let key = &scene.camera.keys[0];
-    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let cross =
-        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    let norm = |a: [f64; 3]| {
-        let l = dot(a, a).sqrt();
-        [a[0] / l, a[1] / l, a[2] / l]
-    };
-    let forward = norm(sub(target, eye));
-    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
-    let up = cross(right, forward);
-    let d = sub(p, eye);
-    let (x, y, z) = (dot(d, right), dot(d, up), dot(d, forward));
-    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
-    let aspect = f64::from(w) / f64::from(h);
-    let ndc = (f * x / (z * aspect), f * y / z);
-    ((ndc.0 + 1.0) / 2.0 * f64::from(w), (1.0 - ndc.1) / 2.0 * f64::from(h))
-}
-
 #[test]
 fn the_sparks_effect_adds_moving_light_around_the_lamp_and_runs_the_same_twice() {
     let scene = load_scene(&repo().join("book/examples/sparks/scene.toml")).unwrap_or_else(|d| panic!("{d}"));
@@ -146,7 +125,7 @@ fn the_sparks_effect_adds_moving_light_around_the_lamp_and_runs_the_same_twice()
     }
 
     // The light the sparks add, and where it is.
-    let (cx, cy) = project(&scene, [0.9, 3.8, 0.0], w, h);
+    let (cx, cy) = common::project(&scene, [0.9, 3.8, 0.0], w, h);
     let last = with.len() - 1;
     let (mut near, mut far, mut changed_far) = (0.0, 0.0, 0);
     for y in 0..h {

@@ -157,24 +157,7 @@ fn rain_adds_light_over_the_whole_frame_and_never_darkens_it() {
 
 /// Where a world point lands in the image, from the scene's first camera key.
 fn project(scene: &Scene, p: [f64; 3]) -> (f64, f64) {
-    let [w, h] = SIZE.map(f64::from);
-    let key = &scene.camera.keys[0];
-    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
-    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let cross =
-        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    let norm = |a: [f64; 3]| {
-        let l = dot(a, a).sqrt();
-        [a[0] / l, a[1] / l, a[2] / l]
-    };
-    let forward = norm(sub(target, eye));
-    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
-    let up = cross(right, forward);
-    let d = sub(p, eye);
-    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
-    let ndc = (f * dot(d, right) / (dot(d, forward) * w / h), f * dot(d, up) / dot(d, forward));
-    ((ndc.0 + 1.0) / 2.0 * w, (1.0 - ndc.1) / 2.0 * h)
+    common::project(scene, p, SIZE[0], SIZE[1])
 }
 
 #[test]

@@ -22,3 +22,26 @@ pub fn bin() -> &'static Path {
 pub fn blessing() -> bool {
     std::env::var_os("DOWNPOUR_BLESS").is_some_and(|v| v == "1")
 }
+
+/// Where a world point lands in a `w`×`h` image from the scene's first camera key.
+pub fn project(scene: &downpour_dsl::scene::Scene, p: [f64; 3], w: u32, h: u32) -> (f64, f64) {
+    let key = &scene.camera.keys[0];
+    let (eye, target) = (key.position.map(f64::from), key.target.map(f64::from));
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let norm = |a: [f64; 3]| {
+        let l = dot(a, a).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let forward = norm(sub(target, eye));
+    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
+    let up = cross(right, forward);
+    let d = sub(p, eye);
+    let (x, y, z) = (dot(d, right), dot(d, up), dot(d, forward));
+    let f = 1.0 / (f64::from(scene.camera.fov_y).to_radians() / 2.0).tan();
+    let aspect = f64::from(w) / f64::from(h);
+    let ndc = (f * x / (z * aspect), f * y / z);
+    ((ndc.0 + 1.0) / 2.0 * f64::from(w), (1.0 - ndc.1) / 2.0 * f64::from(h))
+}
