@@ -428,19 +428,19 @@ fn report(what: &str, library: &LibraryArgs, out: &Path, device: Option<String>)
         command.push(' ');
         command.push_str(&arg);
     }
-    let options = downpour_runtime::water::report::AccuracyOptions {
+    let options = downpour_studies::water::report::AccuracyOptions {
         pack: std::sync::Arc::new(pack),
         out_dir: out.to_owned(),
         command,
         device: downpour_runtime::DeviceOptions { selector, ..Default::default() },
     };
     let started = std::time::Instant::now();
-    match downpour_runtime::water::report::write_accuracy_report(&options) {
+    match downpour_studies::water::report::write_accuracy_report(&options) {
         Ok(path) => {
             eprintln!("wrote {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
             Ok(())
         }
-        Err(downpour_runtime::water::report::ReportError::Runtime(e)) => {
+        Err(downpour_studies::water::report::ReportError::Runtime(e)) => {
             Err(Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))
         }
         Err(e) => Err(Failure::Internal(e.into())),

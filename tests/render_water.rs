@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use common::{bin, repo};
-use downpour_runtime::water::{plan_substeps, Integrator, StepRequest};
+use downpour_dsl::stability::{plan_substeps, Integrator, StepRequest};
 
 /// `scenes/test_plane` with puddles and ripples on and `water` as its `[water]` table, in `dir`.
 fn water_scene(dir: &Path, water: &str) -> String {
@@ -90,15 +90,18 @@ fn water_that_needs_substeps_renders_and_reports_them() {
     assert!(output.status.success(), "exit {:?}:\n{stderr}", output.status.code());
     let report: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("report.json")).expect("report.json")).expect("JSON");
-    let water = &report["water"];
+    let effects = report["effects"].as_array().expect("effects");
+    let effect = effects.iter().find(|e| e["name"] == "water").expect("the water effect's report");
+    assert_eq!(effect["checks"][0]["check"].as_str(), Some("wave_equation"), "{effect}");
+    let water = &effect["checks"][0]["figures"];
     let expected = plan_substeps(&StepRequest::new(Integrator::Leapfrog, 2.0, 0.04, 1.0 / 30.0, 0.5)).unwrap();
     assert!(expected.substeps > 1, "{expected:?}");
     assert_eq!(water["substeps_per_frame"].as_u64(), Some(u64::from(expected.substeps)), "{water}");
     assert_eq!(water["integrator"].as_str(), Some("leapfrog"));
     let (r, limit) = (water["r"].as_f64().unwrap(), water["limit"].as_f64().unwrap());
     assert!(r <= limit && water["frame_r"].as_f64().unwrap() > limit, "{water}");
-    let ms = water["gpu_ms_median"].as_f64().unwrap();
-    assert!(ms.is_finite() && ms >= 0.0, "{water}");
+    let ms = effect["gpu_ms_median"].as_f64().unwrap();
+    assert!(ms.is_finite() && ms >= 0.0, "{effect}");
     let markdown = fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(markdown.contains(&format!("{} substeps per frame", expected.substeps)), "{markdown}");
     assert_eq!(report["validation_messages"].as_u64(), Some(0));

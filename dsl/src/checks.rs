@@ -84,14 +84,53 @@ pub fn wave_plan(scene: &Scene) -> Result<(Water, StepRequest, StepPlan), Diagno
     }
 }
 
-/// Runs `check` on `scene`: the values of the parameters it sets, by name.
-pub fn run(check: &str, scene: &Scene) -> Result<Vec<(&'static str, f64)>, Diagnostic> {
+/// What a check found, for the render report: one line for people and the same figures as JSON.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckSummary {
+    pub check: String,
+    pub text: String,
+    pub figures: serde_json::Value,
+}
+
+/// A check that passed: the values of the parameters it sets, by name, and its summary.
+#[derive(Clone, Debug)]
+pub struct CheckOutcome {
+    pub values: Vec<(&'static str, f64)>,
+    pub summary: CheckSummary,
+}
+
+/// Runs `check` on `scene`: the values of the parameters it sets and what it found.
+pub fn run(check: &str, scene: &Scene) -> Result<CheckOutcome, Diagnostic> {
     match check {
         "wave_equation" => {
             let (water, request, plan) = wave_plan(scene)?;
             let rate = f64::from(frame_rate(scene));
             let is = |i: Integrator| f64::from(u8::from(water.integrator == i));
-            Ok(vec![
+            let limit = plan.limit.map_or("none: checked numerically".to_owned(), |l| format!("{l:.4}"));
+            let summary = CheckSummary {
+                check: check.to_owned(),
+                text: format!(
+                    "{} on {}² cells, frame r = c·dt/dx = {:.4}, {} substeps per frame at r = {:.4} (limit {limit}), \
+                     growth {:.6} per substep",
+                    plan.integrator,
+                    water.size,
+                    request.courant(),
+                    plan.substeps,
+                    plan.r,
+                    plan.growth,
+                ),
+                figures: serde_json::json!({
+                    "integrator": plan.integrator.to_string(),
+                    "size": water.size,
+                    "frame_r": request.courant(),
+                    "r": plan.r,
+                    "limit": plan.limit,
+                    "growth": plan.growth,
+                    "substeps_per_frame": plan.substeps,
+                    "sub_dt": plan.sub_dt,
+                }),
+            };
+            let values = vec![
                 ("lattice_size", f64::from(water.size)),
                 ("substeps", f64::from(plan.substeps)),
                 ("sweeps", f64::from(plan.jacobi_iterations)),
@@ -107,8 +146,12 @@ pub fn run(check: &str, scene: &Scene) -> Result<Vec<(&'static str, f64)>, Diagn
                 ("leapfrog", is(Integrator::Leapfrog)),
                 ("crank_nicolson", is(Integrator::CrankNicolson)),
                 ("stores_velocity", f64::from(u8::from(!water.integrator.stores_previous_height()))),
-            ])
+            ];
+            Ok(CheckOutcome { values, summary })
         }
-        _ => Ok(Vec::new()),
+        _ => Ok(CheckOutcome {
+            values: Vec::new(),
+            summary: CheckSummary { check: check.to_owned(), text: String::new(), figures: serde_json::Value::Null },
+        }),
     }
 }

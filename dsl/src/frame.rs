@@ -106,6 +106,8 @@ pub struct ResolvedEffect {
     pub values: Vec<Vec<f64>>,
     /// Keyframes per parameter index: `(time, value)` sorted by time.
     pub keys: Vec<Vec<(f32, Vec<f64>)>>,
+    /// What the effect's named checks found, in the order the effect lists them.
+    pub checks: Vec<crate::checks::CheckSummary>,
 }
 
 impl ResolvedEffect {
@@ -1062,12 +1064,13 @@ fn run_checks(scene: &Scene, u: &EffectUse, r: &mut ResolvedEffect, diags: &mut 
             }
         }
         match crate::checks::run(&check, scene) {
-            Ok(values) => {
-                for (name, value) in values {
+            Ok(outcome) => {
+                for (name, value) in outcome.values {
                     if let Some(i) = r.effect.params.iter().position(|p| p.name == name) {
                         r.values[i] = vec![value];
                     }
                 }
+                r.checks.push(outcome.summary);
             }
             Err(d) => diags.push(d),
         }
@@ -1150,7 +1153,7 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
             }
         }
     }
-    (diags.len() == before).then_some(ResolvedEffect { effect: effect.clone(), values, keys })
+    (diags.len() == before).then_some(ResolvedEffect { effect: effect.clone(), values, keys, checks: Vec::new() })
 }
 
 fn type_example(ty: EffectParamType) -> &'static str {

@@ -25,7 +25,6 @@ pub mod scene_gpu;
 pub mod shaders;
 pub mod sweep;
 pub mod vulkan;
-pub mod water;
 
 pub use vulkan::{
     list_devices, Device, DeviceInfo, DeviceOptions, DeviceSelector, DeviceType, MemoryUsage, RuntimeError,

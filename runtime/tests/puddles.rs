@@ -45,15 +45,15 @@ fn only_a_scene_with_ripples_creates_the_simulation_and_its_images() {
     let dry = committed_scene("test_plane");
     assert!(dry.ripple_water().is_none());
     let without = render(&pack, &dry, &options(1, [64, 36])).report;
-    assert!(without.water.is_none(), "{:?}", without.water);
+    assert!(!without.effects.iter().any(|e| e.name == "water"), "{:?}", without.effects);
     assert!(!without.passes.iter().any(|p| p.name.starts_with("water.")), "a water pass without ripples");
 
     let mut wet = dry.clone();
     wet.effects.push(support::effect("water", &[]));
     wet.water = Some(Water { size: 128, ..Water::default() });
     let with = render(&pack, &wet, &options(1, [64, 36])).report;
-    let water = with.water.as_ref().expect("a water report");
-    assert_eq!(water.images, ["ripple_state", "ripple_iterate", "ripple_normals"], "{:?}", water.images);
+    let water = with.effects.iter().find(|e| e.name == "water").expect("a water report");
+    assert_eq!(water.resources, ["ripple_state", "ripple_iterate", "ripple_normals"], "{:?}", water.resources);
     // Two ping-pong pairs of rg32f lattices and an rgba8 normal map.
     let lattice_bytes = 128 * 128 * (4 * 8 + 4);
     assert_eq!(water.bytes, lattice_bytes, "the simulation's resources hold {} bytes", water.bytes);
@@ -76,11 +76,15 @@ fn the_toyshop_ripples_run_clean_move_the_puddles_and_repeat() {
     let scene = committed_scene("toyshop");
     assert!(scene.ripple_water().is_some(), "the toyshop has ripples");
     let out = render(&pack, &scene, &options(6, [160, 90]));
-    let report = out.report.water.as_ref().expect("a water report");
-    assert_eq!(report.integrator, "leapfrog");
-    assert!(report.substeps >= 2, "{report:?}");
-    assert!(report.growth <= 1.0 + 1e-12 && report.limit.is_some_and(|l| report.r <= l), "{report:?}");
-    assert!(report.gpu_ms_median.is_finite() && report.gpu_ms_median >= 0.0);
+    let water = out.report.effects.iter().find(|e| e.name == "water").expect("a water report");
+    assert!(water.gpu_ms_median.is_finite() && water.gpu_ms_median >= 0.0, "{water:?}");
+    let [check] = water.checks.as_slice() else { panic!("one check: {:?}", water.checks) };
+    let plan = &check.figures;
+    assert_eq!((check.check.as_str(), plan["integrator"].as_str()), ("wave_equation", Some("leapfrog")));
+    assert!(plan["substeps_per_frame"].as_u64().is_some_and(|n| n >= 2), "{plan}");
+    let (r, limit, growth) =
+        (plan["r"].as_f64().unwrap(), plan["limit"].as_f64().unwrap(), plan["growth"].as_f64().unwrap());
+    assert!(growth <= 1.0 + 1e-12 && r <= limit, "{plan}");
     assert_eq!(out.frames.len(), 6);
 
     let again = render(&pack, &scene, &options(6, [160, 90]));
@@ -107,6 +111,7 @@ fn keep_unused_allocates_more_and_draws_the_same() {
     let (a, b) = (pruned.report.memory.total(), everything.report.memory.total());
     assert!(b > a, "keep_unused holds {b} bytes, pruned {a}");
     assert!(everything.report.targets.len() > pruned.report.targets.len(), "{:?}", everything.report.targets);
-    assert!(everything.report.water.is_none(), "keep_unused must not run a simulation the scene lacks");
+    let names: Vec<&str> = everything.report.effects.iter().map(|e| e.name.as_str()).collect();
+    assert!(!names.contains(&"water"), "keep_unused must not run a simulation the scene lacks: {names:?}");
     assert!(pruned.frames[0].pixels == everything.frames[0].pixels, "keep_unused changed what is drawn");
 }

@@ -23,7 +23,7 @@ use std::time::Instant;
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::Scene;
 
-pub use report::{PassReport, RenderReport, WaterReport};
+pub use report::{EffectReport, PassReport, RenderReport};
 pub use setup::{pack_effects, resolve_frame};
 
 use crate::scene_gpu::AssetError;
@@ -164,39 +164,30 @@ pub fn render_on(
         cache.save(path)?;
     }
     let info = device.info();
-    // The ripples' plan and cost: the passes of the effect that runs the wave-equation check.
-    let water = renderer.water.as_ref().map(|(water, request, plan)| {
-        let effects: Vec<usize> = (0..renderer.frame.effects.len())
-            .filter(|&e| renderer.frame.effects[e].effect.checks.iter().any(|c| c == "wave_equation"))
-            .collect();
-        let names: Vec<String> =
-            effects.iter().map(|&e| format!("{}.", renderer.frame.effects[e].effect.name)).collect();
-        let frames_timed = gpu.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
-        let ms: Vec<f64> = (0..frames_timed)
-            .map(|f| {
-                gpu.iter()
-                    .filter(|(n, _)| names.iter().any(|p| n.starts_with(p.as_str())))
-                    .filter_map(|(_, v)| v.get(f))
-                    .sum()
-            })
-            .collect();
-        let live: Vec<usize> = (0..renderer.frame.resources.len())
-            .filter(|&r| renderer.frame.live(r) && effects.contains(&renderer.frame.resources[r].effect))
-            .collect();
-        WaterReport {
-            integrator: plan.integrator.to_string(),
-            size: water.size,
-            frame_r: request.courant(),
-            r: plan.r,
-            limit: plan.limit,
-            growth: plan.growth,
-            substeps: plan.substeps,
-            sub_dt: plan.sub_dt,
-            gpu_ms_median: median(&ms),
-            bytes: live.iter().map(|&r| renderer.frame.resources[r].bytes).sum(),
-            images: live.iter().map(|&r| renderer.frame.resources[r].name.clone()).collect(),
-        }
-    });
+    // Each effect's cost: its passes' GPU time per frame, its live resources, its checks.
+    let frames_timed = gpu.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
+    let effects = renderer
+        .frame
+        .effects
+        .iter()
+        .enumerate()
+        .map(|(e, resolved)| {
+            let prefix = format!("{}.", resolved.effect.name);
+            let ms: Vec<f64> = (0..frames_timed)
+                .map(|f| gpu.iter().filter(|(n, _)| n.starts_with(&prefix)).filter_map(|(_, v)| v.get(f)).sum())
+                .collect();
+            let live: Vec<usize> = (0..renderer.frame.resources.len())
+                .filter(|&r| renderer.frame.live(r) && renderer.frame.resources[r].effect == e)
+                .collect();
+            EffectReport {
+                name: resolved.effect.name.clone(),
+                gpu_ms_median: median(&ms),
+                bytes: live.iter().map(|&r| renderer.frame.resources[r].bytes).sum(),
+                resources: live.iter().map(|&r| renderer.frame.resources[r].name.clone()).collect(),
+                checks: resolved.checks.clone(),
+            }
+        })
+        .collect();
     let report = RenderReport {
         scene: scene.name.clone(),
         device: info.name.clone(),
@@ -222,7 +213,7 @@ pub fn render_on(
         validation_messages: device.validation_messages().len(),
         validation: device.validation_messages().iter().take(8).map(|m| m.to_string()).collect(),
         files,
-        water,
+        effects,
     };
     if let Some(dir) = &options.out_dir {
         let write = |name: &str, text: String| {

@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+use downpour_dsl::checks::CheckSummary;
+
 use crate::vulkan::MemoryUsage;
 
 /// GPU time of one pass over the frames rendered.
@@ -14,28 +16,19 @@ pub struct PassReport {
     pub max_ms: f64,
 }
 
-/// The puddles' ripple simulation of a render: its stability plan and its cost.
+/// One effect of a render: what its passes cost, what it holds on the device, what its named
+/// checks found.
 #[derive(Clone, Debug, PartialEq)]
-pub struct WaterReport {
-    pub integrator: String,
-    /// Lattice cells per side.
-    pub size: u32,
-    /// `c·dt/dx` of the whole frame step.
-    pub frame_r: f64,
-    /// `c·dt/dx` of one substep.
-    pub r: f64,
-    /// The closed-form limit on `r`, where the integrator has one.
-    pub limit: Option<f64>,
-    /// Growth factor per substep over every wavenumber (at most 1: stable).
-    pub growth: f64,
-    pub substeps: u32,
-    /// Seconds per substep.
-    pub sub_dt: f64,
-    /// GPU milliseconds of the simulation (seeding, substeps, normals), median over frames.
+pub struct EffectReport {
+    pub name: String,
+    /// GPU milliseconds of the effect's passes, summed per frame, median over frames (0 when the
+    /// device has no timestamps).
     pub gpu_ms_median: f64,
-    /// Device memory the simulation added.
+    /// Device bytes of the effect's live targets and buffers.
     pub bytes: u64,
-    pub images: Vec<String>,
+    /// Their names.
+    pub resources: Vec<String>,
+    pub checks: Vec<CheckSummary>,
 }
 
 #[derive(Clone, Debug)]
@@ -62,8 +55,8 @@ pub struct RenderReport {
     /// The first few of them, as the layer wrote them.
     pub validation: Vec<String>,
     pub files: Vec<PathBuf>,
-    /// The ripple simulation, when the scene runs one.
-    pub water: Option<WaterReport>,
+    /// Every effect the scene enables, in the frame's order.
+    pub effects: Vec<EffectReport>,
 }
 
 pub(super) fn median(values: &[f64]) -> f64 {
@@ -111,19 +104,17 @@ impl RenderReport {
             "effect_memory": self.effect_memory.iter().map(|(e, b)| serde_json::json!({ "effect": e, "bytes": b })).collect::<Vec<_>>(),
             "pipelines": self.pipelines,
             "validation_messages": self.validation_messages,
-            "water": self.water.as_ref().map(|w| serde_json::json!({
-                "integrator": w.integrator,
-                "size": w.size,
-                "frame_r": w.frame_r,
-                "r": w.r,
-                "limit": w.limit,
-                "growth": w.growth,
-                "substeps_per_frame": w.substeps,
-                "sub_dt": w.sub_dt,
-                "gpu_ms_median": w.gpu_ms_median,
-                "bytes": w.bytes,
-                "images": w.images,
-            })),
+            "effects": self.effects.iter().map(|e| serde_json::json!({
+                "name": e.name,
+                "gpu_ms_median": e.gpu_ms_median,
+                "bytes": e.bytes,
+                "resources": e.resources,
+                "checks": e.checks.iter().map(|c| serde_json::json!({
+                    "check": c.check,
+                    "summary": c.text,
+                    "figures": c.figures,
+                })).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
         })
     }
 
@@ -149,28 +140,23 @@ impl RenderReport {
         ] {
             s.push_str(&format!("| {what} | {:.2} |\n", mib(bytes)));
         }
-        match &self.water {
-            Some(w) => s.push_str(&format!(
-                "\nRipples: {} on {}² cells, frame r = c·dt/dx = {:.4}, {} substeps per frame at r = {:.4} \
-                 (limit {}), growth {:.6} per substep, {:.3} ms GPU per frame (median), {:.2} MiB\n",
-                w.integrator,
-                w.size,
-                w.frame_r,
-                w.substeps,
-                w.r,
-                w.limit.map_or("none: checked numerically".to_owned(), |l| format!("{l:.4}")),
-                w.growth,
-                w.gpu_ms_median,
-                mib(w.bytes),
-            )),
-            None => s.push_str("\nRipples: no simulation\n"),
+        s.push_str("\n| effect | GPU ms (median) | MiB | resources |\n|---|---:|---:|---|\n");
+        for e in &self.effects {
+            s.push_str(&format!(
+                "| {} | {:.3} | {:.2} | {} |\n",
+                e.name,
+                e.gpu_ms_median,
+                mib(e.bytes),
+                e.resources.join(", ")
+            ));
+        }
+        for e in &self.effects {
+            for c in e.checks.iter().filter(|c| !c.text.is_empty()) {
+                s.push_str(&format!("\nCheck `{}` of `{}`: {}\n", c.check, e.name, c.text));
+            }
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
-        s.push_str("\n| effect | render-target bytes |\n|---|---:|\n");
-        for (effect, bytes) in &self.effect_memory {
-            s.push_str(&format!("| {effect} | {bytes} |\n"));
-        }
-        s.push_str(&format!("Validation messages: {}\n", self.validation_messages));
+        s.push_str(&format!("\nValidation messages: {}\n", self.validation_messages));
         s
     }
 }

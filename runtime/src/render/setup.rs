@@ -29,8 +29,6 @@ use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, 
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
 };
-use downpour_dsl::scene::Water;
-use downpour_dsl::stability::{StepPlan, StepRequest};
 
 /// Samplers every pass shares.
 struct Samplers {
@@ -80,9 +78,6 @@ pub(super) struct Renderer<'a> {
     pub(super) display: TargetId,
     /// Which image of each ping-pong pair is current, from frame to frame.
     pub(super) pairs: Pairs,
-    /// The ripple lattice's settings, request and plan, when an effect runs the
-    /// `wave_equation` check.
-    pub(super) water: Option<(Water, StepRequest, StepPlan)>,
     // Kept alive for the descriptor sets that point at them.
     _textures: TextureCache,
     _fixed: Vec<Image>,
@@ -1009,10 +1004,6 @@ impl<'a> Renderer<'a> {
             work.insert(*id, vec![Work::Rounds { count, body }]);
         }
         let pairs = Pairs((0..pair_of.len()).map(|_| std::cell::Cell::new(0)).collect());
-        let water = match frame.effects.iter().any(|e| e.effect.checks.iter().any(|c| c == "wave_equation")) {
-            true => Some(downpour_dsl::checks::wave_plan(scene).map_err(|d| RenderError::Diagnostics(d.into()))?),
-            false => None,
-        };
 
         // Timestamps are optional: a device without them renders without timings.
         let timer = GpuTimer::new(device, graph.order().len().max(1)).ok();
@@ -1043,7 +1034,6 @@ impl<'a> Renderer<'a> {
             readback,
             display,
             pairs,
-            water,
             _textures: textures,
             _fixed: vec![rotation, no_shadow],
             _particle_draw: particle_draw,

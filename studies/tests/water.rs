@@ -1,6 +1,7 @@
 //! The GPU ripple lattice on lavapipe with validation on: against the f64 CPU reference, on
 //! stiff and extreme inputs, and never writing NaN or Inf (every test reads the images back).
 
+#[path = "../../runtime/tests/common/mod.rs"]
 mod common;
 
 use std::path::Path;
@@ -8,13 +9,13 @@ use std::sync::{Arc, OnceLock};
 
 use downpour_dsl::build::{build_pack, BuildOptions, LibraryPaths, DEFAULT_PACK_BUDGET};
 use downpour_dsl::pack::Pack;
-use downpour_runtime::water::reference::relative_max_error;
-use downpour_runtime::water::simulation::WaterError;
-use downpour_runtime::water::{
+use downpour_runtime::Device;
+use downpour_studies::water::reference::relative_max_error;
+use downpour_studies::water::simulation::WaterError;
+use downpour_studies::water::{
     Boundary, Drop, Integrator, RainSeeder, ReferenceLattice, RippleDesc, RippleSimulation, SplatShape, StabilityError,
     StandingWave, StepArgs, StepRequest,
 };
-use downpour_runtime::Device;
 
 /// The water materials of the library, compiled once per test binary.
 fn water_pack() -> Arc<Pack> {
@@ -242,7 +243,7 @@ fn seeding_matches_the_splat_and_normals_of_a_flat_lattice_are_up() {
                 .iter()
                 .map(|d| {
                     let dist = ((x - f64::from(d.x)).powi(2) + (y - f64::from(d.y)).powi(2)).sqrt();
-                    downpour_runtime::water::seeding::splat(dist, f64::from(d.mass), f64::from(d.radius), shape)
+                    downpour_studies::water::seeding::splat(dist, f64::from(d.mass), f64::from(d.radius), shape)
                 })
                 .sum()
         })

@@ -1,7 +1,7 @@
 //! The ripple lattice on the GPU: seeding, substeps and Sobel normals as compute dispatches.
 //!
 //! Built on the raw Vulkan layer and the pack's compute permutations (`water_ripples`,
-//! `water_seed`, `water_normals`), through [`crate::shaders::PipelineLibrary`]. The lattice is
+//! `water_seed`, `water_normals`), through [`downpour_runtime::shaders::PipelineLibrary`]. The lattice is
 //! two rg32f storage images that swap roles every substep (the chapter's texture feedback);
 //! Crank–Nicolson adds two more for the Jacobi iterates. Every image stays in `GENERAL` layout
 //! and dispatches are ordered by compute→compute memory barriers. [`RippleSimulation::advance`]
@@ -17,8 +17,8 @@ use downpour_dsl::PermutationKey;
 use super::reference::StepArgs;
 use super::seeding::{Drop, SplatShape};
 use super::stability::{plan_substeps, Boundary, Integrator, StabilityError, StepPlan, StepRequest};
-use crate::shaders::{MaterialPipeline, PassTargets, PipelineDesc, PipelineLibrary};
-use crate::vulkan::{
+use downpour_runtime::shaders::{MaterialPipeline, PassTargets, PipelineDesc, PipelineLibrary};
+use downpour_runtime::vulkan::{
     vk, write_descriptor_set, Access, Buffer, BufferDesc, CommandRecorder, DescriptorPool, DescriptorWrite, Device,
     GpuTimer, Image, ImageDesc, Result, RuntimeError,
 };

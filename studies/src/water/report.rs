@@ -23,7 +23,7 @@ use super::plot::{write_log_log, Series, PALETTE};
 use super::reference::{relative_max_error, ReferenceLattice, StandingWave, StepArgs};
 use super::simulation::{RippleDesc, RippleSimulation};
 use super::stability::{growth_any_lattice, Boundary, Integrator, StepConfig, GROWTH_TOLERANCE};
-use crate::vulkan::{Device, DeviceOptions, RuntimeError};
+use downpour_runtime::vulkan::{Device, DeviceOptions, RuntimeError};
 
 /// What the report needs.
 pub struct AccuracyOptions {
@@ -209,9 +209,9 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
          r = c·dt/dx = {fr} each (t = {t_end} s, {periods:.1} periods), split into the substeps shown. The error is the \
          relative L∞ difference of the heights from the exact solution of the lattice equations (the lattice's \
          dispersion relation), so it is the time integrator's error alone. CPU: the f64 reference \
-         (`runtime/src/water/reference.rs`), one thread; GPU: timestamps around all substeps of the run, one \
+         (`studies/src/water/reference.rs`), one thread; GPU: timestamps around all substeps of the run, one \
          submission. *growth* is the largest amplification per substep over all wavenumbers \
-         (`runtime/src/water/stability.rs`); above 1 the run is unstable and the runtime refuses it (Euler is run \
+         (`dsl/src/stability.rs`); above 1 the run is unstable and the runtime refuses it (Euler is run \
          here only to show why).\n",
         n = STUDY_N,
         frames = STUDY_FRAMES,
@@ -303,7 +303,7 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
         md,
         "{SAMPLES} colours with channels log-uniform in [1e-3, 16] (a low-discrepancy sequence), each encoded, \
          quantised to its texel format and decoded with the Rust mirrors of `includes/hdr.glsl` \
-         (`runtime/src/water/encodings.rs`); RGBS and RGBM with range 16. Relative error per channel.\n"
+         (`studies/src/water/encodings.rs`); RGBS and RGBM with range 16. Relative error per channel.\n"
     );
     let _ = writeln!(md, "| encoding | bytes/texel | max relative error | mean relative error |");
     let _ = writeln!(md, "|---|---:|---:|---:|");

@@ -1,0 +1,9 @@
+//! Numerical studies of the library's effects: each one runs an effect's kernels on the
+//! runtime's public API (a [`downpour_runtime::Device`], the pack's permutations through
+//! [`downpour_runtime::shaders::PipelineLibrary`]) beside an f64 reference, and measures error
+//! against run time. They sit outside the runtime, which knows generic pass kinds only; the
+//! frame a scene renders never goes through them. `downpour report accuracy` writes their report.
+//!
+//! - [`water`]: the ripple lattice of the water effect, its encodings and the fog.
+
+pub mod water;
