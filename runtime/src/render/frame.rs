@@ -77,7 +77,7 @@ impl Renderer<'_> {
         recorded?;
         self.device.next_frame()?;
         let mut pixels = self.readback.mapped()?.to_vec();
-        // The tone map passes the glow amount through in alpha; the picture itself is opaque.
+        // The display target's alpha is whatever the last pass left there; the picture is opaque.
         for texel in pixels.chunks_exact_mut(4) {
             texel[3] = u8::MAX;
         }

@@ -299,8 +299,8 @@ mod tests {
     #[test]
     fn spirv_header_is_checked() {
         assert!(check_spirv("x", &[]).is_err());
-        let err = check_spirv("rain", &[0xdead_beef, 0, 0, 0, 0]).unwrap_err();
-        assert!(err.to_string().contains("rain"), "{err}");
+        let err = check_spirv("broken", &[0xdead_beef, 0, 0, 0, 0]).unwrap_err();
+        assert!(err.to_string().contains("broken"), "{err}");
         assert!(check_spirv("x", &[SPIRV_MAGIC, 0x0001_0500, 0, 1, 0]).is_ok());
     }
 }
