@@ -176,6 +176,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         texture_dirs: vec![PathBuf::from("materials"), PathBuf::from("assets")],
         keep_frames: false,
         keep_unused: args.keep_unused,
+        capture: Vec::new(),
     };
     if let Some(dir) = options.pipeline_cache.as_deref().and_then(Path::parent) {
         std::fs::create_dir_all(dir).map_err(|e| Failure::Internal(e.into()))?;

@@ -81,9 +81,13 @@ fn frames(scene: &Scene) -> Vec<Rgba8Image> {
 }
 
 fn frames_of(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
-    let options =
-        RenderOptions { frames: Some(count), size: Some(SIZE), keep_frames: true, ..RenderOptions::default() };
+    let options = RenderOptions { frames: Some(count), size: Some(SIZE), keep_frames: true, ..options() };
     render(scene, pack(), &options).unwrap_or_else(|e| panic!("render: {e}")).frames
+}
+
+/// Textures the materials name (the splash flipbook) are found in the library's folder.
+fn options() -> RenderOptions {
+    RenderOptions { texture_dirs: vec![repo().join("materials")], ..RenderOptions::default() }
 }
 
 /// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
@@ -326,8 +330,13 @@ fn the_drop_count_sizes_the_particle_buffer_at_32_bytes_a_drop() {
 fn drops_past_the_count_at_this_time_are_not_drawn() {
     // The count keyed from the scene's 16000 down to none from 0.1 s (frame 3 at 30 fps): the
     // buffer keeps 16000 elements and the simulation leaves the others unborn, drawing nothing.
-    let keyed = rain_scene_with(
-        "[[effects.rain.keys]]\ntime = 0.0\ncount = 16000\n\n[[effects.rain.keys]]\ntime = 0.1\ncount = 0\n",
+    // Without splashes, which would still play on the street.
+    let keyed = with_rain_param(
+        rain_scene_with(
+            "[[effects.rain.keys]]\ntime = 0.0\ncount = 16000\n\n[[effects.rain.keys]]\ntime = 0.1\ncount = 0\n",
+        ),
+        "splashes",
+        SceneValue::Int(0),
     );
     let with = frames(&keyed);
     let without = frames(&without_rain(rain_scene()));
@@ -424,5 +433,73 @@ fn no_rain_falls_under_the_awning() {
         assert!(open_fraction > 0.02, "rain in the open at {rate} fps: {:.2}%", 100.0 * open_fraction);
         assert!(under_fraction == 0.0, "rain under the awning at {rate} fps: {:.3}%", 100.0 * under_fraction);
         assert!(under_mean < 0.01 * open_mean, "light under the awning at {rate} fps: {under_mean:.4}, {open_mean:.3}");
+    }
+}
+
+/// One Particle of a captured buffer: position and half-size, then velocity and life.
+fn particles(bytes: &[u8]) -> Vec<[f32; 8]> {
+    bytes
+        .chunks_exact(32)
+        .map(|p| std::array::from_fn(|i| f32::from_le_bytes(p[4 * i..4 * i + 4].try_into().unwrap())))
+        .collect()
+}
+
+/// The splash buffer after each of `frames` frames of `scene`.
+fn splashes_of(scene: &Scene, frames: u32) -> Vec<Vec<[f32; 8]>> {
+    let options =
+        RenderOptions { frames: Some(frames), size: Some([96, 54]), capture: vec!["splashes".to_owned()], ..options() };
+    let out = render(scene, pack(), &options).unwrap_or_else(|e| panic!("render: {e}"));
+    out.captures[0].iter().map(|b| particles(b)).collect()
+}
+
+/// Where the splashes stand, at `rate` frames per second, counted over every frame: on the
+/// ground in the open, on the awning's top, on the ground under the awning, on a lamp's head
+/// (the lamps draw into the occlusion map too), anywhere else.
+fn splash_places(rate: f32, frames: u32) -> [usize; 5] {
+    let mut scene = with_rain_param(rain_scene(), "splashes", SceneValue::Int(8000));
+    scene.rate = rate;
+    let (xs, zs, underside) = awning(&scene);
+    let o = scene.objects.iter().find(|o| o.name == "awning").unwrap();
+    let top = underside + f64::from(o.scale[1]);
+    let lamps: Vec<[f64; 3]> =
+        scene.objects.iter().filter(|o| o.name.starts_with("lamp_")).map(|o| o.position.map(f64::from)).collect();
+    let mut places = [0; 5];
+    for (f, splashes) in splashes_of(&scene, frames).iter().enumerate() {
+        assert_eq!(splashes.len(), 8000, "the buffer holds the configured splashes");
+        for s in splashes {
+            let [x, y, z, size, flip, _, _, life] = s.map(f64::from);
+            assert!(s.iter().all(|v| v.is_finite()), "frame {f}: a splash is not finite: {s:?}");
+            assert!(size > 0.0 && (0.0..1.0).contains(&life) && flip.abs() == 1.0, "frame {f}: {s:?}");
+            // Nothing is ever below the ground (at y = 0), by any amount.
+            assert!(y >= 0.0, "frame {f}: a splash below the ground at {rate} fps: {s:?}");
+            let over = x > xs[0] + 0.05 && x < xs[1] - 0.05 && z > zs[0] + 0.05 && z < zs[1] - 0.05;
+            let near = x > xs[0] - 0.05 && x < xs[1] + 0.05 && z > zs[0] - 0.05 && z < zs[1] + 0.05;
+            let on_lamp = lamps.iter().any(|l| (x - l[0]).hypot(z - l[2]) < 1.5 && (3.5..4.6).contains(&(y - l[1])));
+            let at = |h: f64| (y - h).abs() < 0.02;
+            places[match (over, near) {
+                (true, _) if at(top) => 1,
+                (true, _) if at(0.0) => 2,
+                (false, false) if at(0.0) => 0,
+                // Within a texel of the awning's edge the map may hold either.
+                (false, true) if at(0.0) || at(top) => 0,
+                _ if on_lamp => 3,
+                _ => 4,
+            }] += 1;
+        }
+    }
+    places
+}
+
+#[test]
+fn splashes_stand_on_what_the_rain_strikes_and_never_below_the_ground() {
+    for (rate, frames) in [(15.0, 4), (60.0, 4)] {
+        let [open, roof, under, lamp, elsewhere] = splash_places(rate, frames);
+        eprintln!(
+            "{rate} fps: {open} splashes on the open street, {roof} on the awning, {under} under it, {lamp} on the \
+             lamps' heads, {elsewhere} elsewhere"
+        );
+        assert!(open > 0 && roof > 0, "splashes on the street and on the awning's roof at {rate} fps");
+        assert_eq!(under, 0, "splashes on the ground under the awning at {rate} fps");
+        assert_eq!(elsewhere, 0, "splashes on nothing the rain strikes at {rate} fps");
     }
 }

@@ -1,15 +1,22 @@
 //! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
-//! `scenes/test_lightning`, and `scenes/rain` after a warm-up of [`RAIN_WARM_UP`] frames) and a
-//! street corner built in code (fog, glow, a directional shadow, and the same corner without
-//! post-processing) rendered at 256×144 on the validating device and compared with the PNGs
-//! committed under `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning`
-//! measured against a frame after it.
+//! `scenes/test_lightning`, and `scenes/rain` and the ToyShop corner `scenes/toyshop` after a
+//! warm-up of [`WARM_UP`] frames, the rain at its steady state) and a street corner built in
+//! code (fog, glow, a directional shadow, and the same corner without post-processing)
+//! rendered at 256×144 on the validating device and compared with the PNGs committed under
+//! `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning` measured
+//! against a frame after it.
 //!
-//! A pixel fails when any channel differs from the golden by more than [`Tolerance::channel`];
-//! a render fails when more than [`Tolerance::failing_fraction`] of its pixels fail. On
-//! failure `<name>-actual.png` and `<name>-diff.png` (differences ×4) are written beside the
-//! golden (both gitignored). To accept intended changes, re-bless and review the new PNGs
-//! before committing:
+//! Two measures must both pass. **FLIP** (NVIDIA's perceptual difference of an image from its
+//! reference, through the `nv-flip` crate, at the default 67 pixels per degree): its mean over
+//! the image and its 99th percentile (so a few pixels changed a lot fail as surely as many
+//! changed a little) within [`Tolerance::flip_mean`] and [`Tolerance::flip_p99`]. And a
+//! per-pixel count: a pixel fails when any channel differs from the golden by more than
+//! [`Tolerance::channel`], a render when more than [`Tolerance::failing_fraction`] of its
+//! pixels fail. The rain frames' FLIP is also taken against a changed frame (the rain a frame
+//! later, the corner without splashes), which must fail, so the measure is known to see what a
+//! golden is for. On failure `<name>-actual.png` and `<name>-diff.png` (differences ×4) are
+//! written beside the golden (both gitignored). To accept intended changes, re-bless and review
+//! the new PNGs before committing:
 //!
 //! ```sh
 //! DOWNPOUR_BLESS=1 cargo test -p downpour-runtime --test golden
@@ -35,16 +42,31 @@ const GOLDEN_SIZE: [u32; 2] = [256, 144];
 struct Tolerance {
     channel: u8,
     failing_fraction: f64,
+    flip_mean: f64,
+    flip_p99: f64,
 }
 
-const DEFAULT_TOLERANCE: Tolerance = Tolerance { channel: 6, failing_fraction: 0.005 };
+const DEFAULT_TOLERANCE: Tolerance = Tolerance { channel: 6, failing_fraction: 0.005, flip_mean: 0.01, flip_p99: 0.1 };
 
 /// Rain streaks are a pixel or two wide: another rasteriser's rounding moves some edges by one.
-const RAIN_TOLERANCE: Tolerance = Tolerance { channel: 8, failing_fraction: 0.01 };
+/// FLIP's bounds are tight enough that the corner without its splashes (a few hundred pixels
+/// at this size, FLIP mean 0.007 and 99th percentile 0.07 on lavapipe) fails.
+const RAIN_TOLERANCE: Tolerance = Tolerance { channel: 8, failing_fraction: 0.01, flip_mean: 0.004, flip_p99: 0.05 };
 
-/// Frames the rain scene runs before its golden frame (the last): the drops are simulated
-/// from the first frame, so the golden also checks the simulation's steps.
-const RAIN_WARM_UP: u32 = 6;
+/// Frames the rain scenes run before their golden frame (the last): the drops are simulated
+/// from the first frame and the splashes play from it, so the golden also checks their steps.
+const WARM_UP: u32 = 6;
+
+/// The FLIP error of `test` against `reference`: its mean and its 99th percentile.
+fn flip(reference: &Rgba8Image, test: &Rgba8Image) -> (f64, f64) {
+    let rgb = |i: &Rgba8Image| {
+        let data: Vec<u8> = i.pixels.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        nv_flip::FlipImageRgb8::with_data(i.width, i.height, &data)
+    };
+    let error = nv_flip::flip(rgb(reference), rgb(test), nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let mut pool = nv_flip::FlipPool::from_image(&error);
+    (f64::from(pool.mean()), f64::from(pool.get_percentile(0.99, false)))
+}
 
 fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -83,6 +105,8 @@ fn check_golden(name: &str, actual: &Rgba8Image, tolerance: Tolerance) {
         );
     };
     assert_eq!((golden.width, golden.height), (actual.width, actual.height), "{name}: size differs from the golden");
+    let (flip_mean, flip_p99) = flip(&golden, actual);
+    eprintln!("{name}: FLIP mean {flip_mean:.5}, 99th percentile {flip_p99:.4}");
     let mut diff = Vec::with_capacity(actual.pixels.len());
     let mut failing = 0usize;
     let mut worst = 0u8;
@@ -98,13 +122,15 @@ fn check_golden(name: &str, actual: &Rgba8Image, tolerance: Tolerance) {
     }
     let pixels = (actual.width * actual.height) as usize;
     let fraction = failing as f64 / pixels as f64;
-    if fraction > tolerance.failing_fraction {
+    if fraction > tolerance.failing_fraction || flip_mean > tolerance.flip_mean || flip_p99 > tolerance.flip_p99 {
         write_png(&actual_path, actual).expect("write actual");
         write_png(&diff_path, &Rgba8Image { width: actual.width, height: actual.height, pixels: diff })
             .expect("write diff");
         panic!(
-            "{name}: {failing} of {pixels} pixels ({:.2}%) differ by more than {} (worst {worst}); \
-             see {} and {}",
+            "{name}: FLIP mean {flip_mean:.5} (at most {}), 99th percentile {flip_p99:.4} (at most {}); \
+             {failing} of {pixels} pixels ({:.2}%) differ by more than {} (worst {worst}); see {} and {}",
+            tolerance.flip_mean,
+            tolerance.flip_p99,
             100.0 * fraction,
             tolerance.channel,
             actual_path.display(),
@@ -162,7 +188,8 @@ fn goldens_match() {
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = Arc::new(support::library_pack(dir.path()));
 
-    let mut scenes: Vec<Scene> = ["test_plane", "test_shadow", "test_lightning", "rain"].map(committed_scene).into();
+    let mut scenes: Vec<Scene> =
+        ["test_plane", "test_shadow", "test_lightning", "rain", "toyshop"].map(committed_scene).into();
     // What the committed scenes leave out: fog, glow, a directional shadow light and a point
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
@@ -178,8 +205,8 @@ fn goldens_match() {
 
     let mut failures = Vec::new();
     for scene in &scenes {
-        let (count, tolerance) =
-            if scene.name == "rain" { (RAIN_WARM_UP, RAIN_TOLERANCE) } else { (1, DEFAULT_TOLERANCE) };
+        let rains = scene.effects.iter().any(|e| e.name == "rain");
+        let (count, tolerance) = if rains { (WARM_UP, RAIN_TOLERANCE) } else { (1, DEFAULT_TOLERANCE) };
         let frames = render_frames(&pack, scene, count);
         let last = frames.last().expect("at least one frame");
         let result = std::panic::catch_unwind(|| check_golden(&scene.name, last, tolerance));
@@ -205,4 +232,33 @@ fn a_lightning_flash_is_brighter_than_the_frame_after_it() {
         flash > dark * 1.25 && flash - dark > 0.01,
         "mean luminance during the flash {flash:.4}, after it {dark:.4}"
     );
+}
+
+/// FLIP sees what a rain golden is for: the rain scene a frame later (every drop moved) and the
+/// ToyShop corner without its splashes both fail the rain tolerance against their goldens,
+/// while the golden frame itself passes.
+#[test]
+fn flip_fails_a_changed_rain_frame() {
+    if std::env::var_os("DOWNPOUR_BLESS").is_some_and(|v| v == "1") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pack = Arc::new(support::library_pack(dir.path()));
+    let golden = |name: &str| read_png(&golden_dir().join(format!("{name}.png"))).expect("the golden is committed");
+
+    let rain = render_frames(&pack, &committed_scene("rain"), WARM_UP + 1);
+    let (same, _) = flip(&golden("rain"), &rain[WARM_UP as usize - 1]);
+    let (later, later_p99) = flip(&golden("rain"), &rain[WARM_UP as usize]);
+    eprintln!("rain: FLIP mean {same:.5} at the golden's frame, {later:.5} (99th {later_p99:.4}) a frame later");
+    assert!(same <= RAIN_TOLERANCE.flip_mean, "the golden frame itself: {same}");
+    assert!(later > RAIN_TOLERANCE.flip_mean || later_p99 > RAIN_TOLERANCE.flip_p99, "a frame later: {later}");
+
+    let mut dry = committed_scene("toyshop");
+    let rain = dry.effects.iter_mut().find(|e| e.name == "rain").expect("the corner rains");
+    rain.params.retain(|(p, _, _)| p != "splashes");
+    rain.params.push(("splashes".to_owned(), SceneValue::Int(0), 0..0));
+    let frames = render_frames(&pack, &dry, WARM_UP);
+    let (mean, p99) = flip(&golden("toyshop"), frames.last().unwrap());
+    eprintln!("toyshop without splashes: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
+    assert!(mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99, "splashes make no difference FLIP sees");
 }

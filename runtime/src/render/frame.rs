@@ -66,6 +66,17 @@ impl Renderer<'_> {
                 record_work(rec, &Recording { face, ..recording }, work, &mesh)
             })?;
             rec.copy_image_to_buffer(display, &this.readback);
+            if !this.captures.is_empty() {
+                // Whatever wrote them (a compute pass) or drew from them, before the copies.
+                rec.memory_barrier(Access::ComputeShaderWrite, Access::TransferRead);
+                rec.memory_barrier(Access::VertexShaderRead, Access::TransferRead);
+                // Setup checked that each is a buffer of the graph.
+                for (_, id, readback) in &this.captures {
+                    if let Some(buffer) = this.graph.buffer(*id) {
+                        rec.copy_buffer(buffer, readback);
+                    }
+                }
+            }
             rec.memory_barrier(Access::TransferWrite, Access::HostRead);
             Ok(())
         });

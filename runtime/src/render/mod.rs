@@ -110,12 +110,19 @@ pub struct RenderOptions {
     /// every effect were on, without changing what is drawn: the unpruned side of the
     /// device-memory comparison (`scripts/report_pruning.py`).
     pub keep_unused: bool,
+    /// Storage buffers of the frame (by resource name, as the report's effects list them) to
+    /// read back after every frame, into [`RenderOutput::captures`]: what a simulation left
+    /// there, for tests and studies to check against the rules it must keep.
+    pub capture: Vec<String>,
 }
 
 pub struct RenderOutput {
     pub report: RenderReport,
     /// Every frame's pixels when [`RenderOptions::keep_frames`] is set.
     pub frames: Vec<Rgba8Image>,
+    /// Each captured buffer's bytes after every frame, in the order [`RenderOptions::capture`]
+    /// names them: `captures[i][frame]`.
+    pub captures: Vec<Vec<Vec<u8>>>,
 }
 
 /// Opens the device `options.device` names and renders `scene` with `pack`.
@@ -138,6 +145,7 @@ pub fn render_on(
             .map_err(|source| RenderError::Device(RuntimeError::Io { path: dir.clone(), source }))?;
     }
     let mut kept = Vec::new();
+    let mut captures = vec![Vec::new(); renderer.captures.len()];
     let mut files = Vec::new();
     let mut cpu_ms = Vec::new();
     let mut gpu: Vec<(String, Vec<f64>)> = Vec::new();
@@ -158,6 +166,9 @@ pub fn render_on(
         }
         if options.keep_frames {
             kept.push(pixels);
+        }
+        for (i, (_, _, readback)) in renderer.captures.iter().enumerate() {
+            captures[i].push(readback.mapped()?.to_vec());
         }
     }
     if let (Some(cache), Some(path)) = (renderer.library.cache(), &options.pipeline_cache) {
@@ -224,5 +235,5 @@ pub fn render_on(
         write("report.json", json + "\n")?;
         write("report.md", report.to_markdown())?;
     }
-    Ok(RenderOutput { report, frames: kept })
+    Ok(RenderOutput { report, frames: kept, captures })
 }

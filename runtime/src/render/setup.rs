@@ -76,6 +76,8 @@ pub(super) struct Renderer<'a> {
     pub(super) timer: Option<GpuTimer>,
     pub(super) readback: Buffer,
     pub(super) display: TargetId,
+    /// The buffers [`RenderOptions::capture`] names: name, graph resource, read-back copy.
+    pub(super) captures: Vec<(String, TargetId, Buffer)>,
     /// Which image of each ping-pong pair is current, from frame to frame.
     pub(super) pairs: Pairs,
     // Kept alive for the descriptor sets that point at them.
@@ -451,6 +453,33 @@ impl<'a> Renderer<'a> {
         let display = target(frame.output)?;
         builder.output(display, Access::TransferRead);
         let graph = builder.build(device)?;
+        let mut captures = Vec::new();
+        for name in &options.capture {
+            let found = frame
+                .resources
+                .iter()
+                .position(|r| &r.name == name && matches!(r.decl, ResourceDecl::Buffer(_)))
+                .and_then(|r| targets[r])
+                .and_then(|id| graph.buffer(id).map(|b| (id, b.size())));
+            let Some((id, bytes)) = found else {
+                let buffers: Vec<&str> = frame
+                    .resources
+                    .iter()
+                    .enumerate()
+                    .filter(|(r, res)| matches!(res.decl, ResourceDecl::Buffer(_)) && targets[*r].is_some())
+                    .map(|(_, res)| res.name.as_str())
+                    .collect();
+                return Err(RenderError::Scene(format!(
+                    "no storage buffer `{name}` to capture: the frame's are [{}]",
+                    buffers.join(", ")
+                )));
+            };
+            captures.push((
+                name.clone(),
+                id,
+                Buffer::new(device, &format!("{name} capture"), BufferDesc::readback(bytes))?,
+            ));
+        }
 
         // Meshes of the objects that draw, once per file.
         let drawn: Vec<usize> = {
@@ -1033,6 +1062,7 @@ impl<'a> Renderer<'a> {
             timer,
             readback,
             display,
+            captures,
             pairs,
             _textures: textures,
             _fixed: vec![rotation, no_shadow],

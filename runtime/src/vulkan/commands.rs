@@ -185,6 +185,14 @@ impl<'a> CommandRecorder<'a> {
         unsafe { self.device.cmd_fill_buffer(self.cmd, buffer.raw(), 0, vk::WHOLE_SIZE, value) };
     }
 
+    /// Copies the whole of `from` to the start of `to` (at least as large).
+    pub fn copy_buffer(&mut self, from: &Buffer, to: &Buffer) {
+        let region = vk::BufferCopy { src_offset: 0, dst_offset: 0, size: from.size().min(to.size()) };
+        // SAFETY: the command buffer is recording outside a rendering pass; `from` was created
+        // with TRANSFER_SRC and `to` with TRANSFER_DST, and the caller ordered earlier writes.
+        unsafe { self.device.cmd_copy_buffer(self.cmd, from.raw(), to.raw(), &[region]) };
+    }
+
     pub fn dispatch(&mut self, groups_x: u32, groups_y: u32, groups_z: u32) {
         // SAFETY: the command buffer is recording with a compute pipeline bound.
         unsafe { self.device.cmd_dispatch(self.cmd, groups_x, groups_y, groups_z) };
