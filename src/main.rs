@@ -312,6 +312,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     "dedup_ratio": m.stats.dedup_ratio(),
                     "spirv_bytes": m.stats.spirv_bytes,
                     "bytes": bytes,
+                    "families": m.families(),
                 });
                 println!("{}", serde_json::to_string_pretty(&value).map_err(|e| Failure::Internal(e.into()))?);
             } else {
@@ -324,6 +325,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     m.stats.dedup_ratio(),
                     m.stats.unique_sources
                 );
+                println!("effect families (folders of the library):");
+                for f in m.families() {
+                    println!(
+                        "  {:<10} {:>4} permutations of {:>2} materials  effects: {}",
+                        f.name,
+                        f.permutations,
+                        f.materials.len(),
+                        if f.effects.is_empty() { "none".to_owned() } else { f.effects.join(", ") }
+                    );
+                }
+                println!("materials:");
                 for mat in &m.materials {
                     let axes: Vec<String> =
                         mat.axes.iter().map(|a| format!("{} ×{}", a.name, a.values.len())).collect();
@@ -406,7 +418,8 @@ fn write_snapshot(out: &Path, files: &[(String, String)]) -> std::io::Result<()>
     std::fs::rename(&tmp, out)
 }
 
-/// `downpour report accuracy`: builds the water materials' pack, then measures on the device.
+/// `downpour report accuracy`: builds the library's pack, then measures on the device (the drop
+/// studies compile their kernel from `--includes`).
 fn report(what: &str, library: &LibraryArgs, out: &Path, device: Option<String>) -> Result<(), Failure> {
     if what != "accuracy" {
         let message = format!("unknown report `{what}`; the reports are: accuracy");
@@ -428,21 +441,23 @@ fn report(what: &str, library: &LibraryArgs, out: &Path, device: Option<String>)
         command.push(' ');
         command.push_str(&arg);
     }
-    let options = downpour_studies::water::report::AccuracyOptions {
+    let options = downpour_studies::report::AccuracyOptions {
         pack: std::sync::Arc::new(pack),
+        includes: library.includes.clone(),
         out_dir: out.to_owned(),
         command,
         device: downpour_runtime::DeviceOptions { selector, ..Default::default() },
     };
     let started = std::time::Instant::now();
-    match downpour_studies::water::report::write_accuracy_report(&options) {
+    match downpour_studies::report::write_accuracy_report(&options) {
         Ok(path) => {
             eprintln!("wrote {} in {:.1} s", path.display(), started.elapsed().as_secs_f64());
             Ok(())
         }
-        Err(downpour_studies::water::report::ReportError::Runtime(e)) => {
+        Err(downpour_studies::report::ReportError::Runtime(e)) => {
             Err(Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))
         }
+        Err(downpour_studies::report::ReportError::Shader(d)) => Err(Failure::User(d)),
         Err(e) => Err(Failure::Internal(e.into())),
     }
 }

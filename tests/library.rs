@@ -53,6 +53,19 @@ fn library_builds_with_inspect_counts_and_valid_spirv() {
     for key in ["materials", "permutations", "unique_modules", "bytes"] {
         assert!(json.get(key).is_some(), "inspect --json lacks `{key}`");
     }
+    // Permutations per effect family (folder of the library): they add up to the pack's, and
+    // each family with an effect file names it.
+    let families = json["families"].as_array().expect("inspect --json lists the families");
+    let sum: u64 = families.iter().map(|f| f["permutations"].as_u64().unwrap()).sum();
+    assert_eq!(sum, json["permutations"].as_u64().unwrap(), "{families:?}");
+    let family = |name: &str| families.iter().find(|f| f["name"] == name).unwrap_or_else(|| panic!("no {name}"));
+    for (name, effect, material) in
+        [("rain", "rain", "splash"), ("water", "water", "water_ripples"), ("post", "glow", "tonemap")]
+    {
+        let f = family(name);
+        assert!(f["effects"].as_array().unwrap().iter().any(|e| e == effect), "{f}");
+        assert!(f["materials"].as_array().unwrap().iter().any(|m| m == material), "{f}");
+    }
     let permutations = json["permutations"].as_u64().unwrap();
     assert!(permutations >= 150, "the library has {permutations} permutations; the first cut needs at least 150");
     assert_eq!(json["bytes"].as_u64().unwrap(), fs::metadata(&pack_path).unwrap().len());

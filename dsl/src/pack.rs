@@ -132,6 +132,44 @@ pub struct Manifest {
     pub stats: PackStats,
 }
 
+/// An effect family of the library: one folder under `materials/` (its effect files and their
+/// materials), with its share of the pack.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Family {
+    pub name: String,
+    pub materials: Vec<String>,
+    pub permutations: u64,
+    pub effects: Vec<String>,
+}
+
+/// The family of a library file: the folder it sits in under the materials root
+/// (`materials/rain/splash.toml` is `rain`), or `(root)` for a file directly in it.
+fn family_of(file: &str) -> String {
+    let parts: Vec<&str> = file.split('/').collect();
+    match parts.len() {
+        0..=2 => "(root)".to_owned(),
+        n => parts[n - 2].to_owned(),
+    }
+}
+
+impl Manifest {
+    /// The pack's materials and effects grouped by family, in name order.
+    pub fn families(&self) -> Vec<Family> {
+        let mut families: std::collections::BTreeMap<String, Family> = std::collections::BTreeMap::new();
+        let new =
+            |name: &String| Family { name: name.clone(), materials: Vec::new(), permutations: 0, effects: Vec::new() };
+        for m in &self.materials {
+            let f = families.entry(family_of(&m.file)).or_insert_with_key(new);
+            f.materials.push(m.name.clone());
+            f.permutations += m.permutations;
+        }
+        for e in &self.effects {
+            families.entry(family_of(&e.file)).or_insert_with_key(new).effects.push(e.name.clone());
+        }
+        families.into_values().collect()
+    }
+}
+
 /// A pack in memory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pack {
