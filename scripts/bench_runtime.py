@@ -150,15 +150,15 @@ def report(args):
         "compiles its pipelines then) is in the medians. Each build was measured twice in a row on the",
         "same machine; both runs are shown where they are summed.",
         "",
-        "| build | device | size | frames | frame (CPU ms) | GPU total (ms), run 1 / run 2 | memory (MiB) |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "| build | scene | device | size | frames | frame (CPU ms) | GPU total (ms), run 1 / run 2 | memory (MiB) |",
+        "|---|---|---|---|---:|---:|---:|---:|",
     ]
     for label, runs in sets:
         for i, run in enumerate(runs[0]["runs"]):
             r = run["report"]
             totals = " / ".join(f"{m['runs'][i]['report']['gpu_ms_total']:.2f}" for m in runs if i < len(m["runs"]))
-            lines.append(f"| {label} | {r['device']} | {run['size']} | {r['frames']} | {r['cpu_ms_median']:.2f} | "
-                         f"{totals} | {r['memory']['total'] / (1 << 20):.1f} |")
+            lines.append(f"| {label} | {r['scene']} | {r['device']} | {run['size']} | {r['frames']} | "
+                         f"{r['cpu_ms_median']:.2f} | {totals} | {r['memory']['total'] / (1 << 20):.1f} |")
     # GPU time by effect, build against build, per device and size.
     effects = []
     for _, runs in sets:
@@ -177,6 +177,27 @@ def report(args):
                 by[effect_of(p["name"])] = by.get(effect_of(p["name"]), 0.0) + p["median_ms"]
             cells = [f"{by[e]:.3f}" if e in by else "" for e in effects]
             lines.append(f"| {label} | {r['device']} | {run['size']} | " + " | ".join(cells) + " |")
+    # The rain's passes against the targets: all of them together at the default counts, and the
+    # simulation of the drops alone (at a million drops).
+    rain_effects = args.rain_effects.split(",")
+    rain_rows = []
+    for label, runs in sets:
+        for run in runs[0]["runs"]:
+            r = run["report"]
+            rain = [p for p in r["passes"] if effect_of(p["name"]) in rain_effects]
+            if not rain:
+                continue
+            present = {effect_of(p["name"]) for p in rain}
+            simulate = sum(p["median_ms"] for p in rain if p["name"] == "rain.simulate")
+            total = sum(p["median_ms"] for p in rain)
+            names = ", ".join(e for e in rain_effects if e in present)
+            rain_rows.append(f"| {label} | {r['scene']} | {r['device']} | {run['size']} | {names} | "
+                             f"{simulate:.3f} | {total:.3f} |")
+    if rain_rows:
+        lines += ["", "Rain passes (GPU ms, medians): the drops' simulation alone, and every pass of the rain "
+                  f"effects ({', '.join(rain_effects)}) together:", "",
+                  "| build | scene | device | size | effects | rain.simulate | all rain passes |",
+                  "|---|---|---|---|---|---:|---:|"] + rain_rows
     # Every pass of each build at the largest size.
     for label, runs in sets:
         run = runs[0]["runs"][-1]
@@ -234,6 +255,8 @@ def main():
     r = sub.add_parser("report")
     r.add_argument("inputs", nargs="+", help="LABEL=FILE[,FILE]: one build on one device, its repeated runs")
     r.add_argument("--notes", default="", help="text, or a file of text, appended to the report")
+    r.add_argument("--rain-effects", default="rain,rain_composite",
+                   help="the effects whose passes count as rain in the rain table")
     args = ap.parse_args()
     os.chdir(ROOT)
     measure(args) if args.cmd == "measure" else report(args)
