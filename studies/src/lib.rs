@@ -2,8 +2,13 @@
 //! runtime's public API (a [`downpour_runtime::Device`], the pack's permutations through
 //! [`downpour_runtime::shaders::PipelineLibrary`]) beside an f64 reference, and measures error
 //! against run time. They sit outside the runtime, which knows generic pass kinds only; the
-//! frame a scene renders never goes through them. `downpour report accuracy` writes their report.
+//! frame a scene renders never goes through them. `downpour report accuracy` writes their report
+//! ([`report`]).
 //!
 //! - [`water`]: the ripple lattice of the water effect, its encodings and the fog.
+//! - [`rain`]: the raindrops' fall integrator (stiff and quadratic drag) and collision
+//!   tunnelling.
 
+pub mod rain;
+pub mod report;
 pub mod water;

@@ -7,9 +7,10 @@
 //! - [`seeding`]: stochastic raindrops and the damped-sine splat.
 //! - [`simulation`]: the GPU lattice on the raw Vulkan layer, from the `water_ripples`,
 //!   `water_seed` and `water_normals` permutations of a pack.
-//! - [`report`]: `downpour report accuracy`, error against run time for the ripples, the HDR
-//!   encodings and the fog, with [`plot`] drawing its log-log PNGs and [`encodings`] mirroring
-//!   `includes/hdr.glsl` and `includes/fog.glsl` in Rust.
+//! - [`report`]: the water sections of `downpour report accuracy` ([`crate::report`]): error
+//!   against run time for the ripples, the HDR encodings and the fog, with [`plot`] drawing the
+//!   report's log-log PNGs and [`encodings`] mirroring `includes/hdr.glsl` and
+//!   `includes/fog.glsl` in Rust.
 
 pub mod encodings;
 pub mod plot;

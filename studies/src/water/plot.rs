@@ -23,6 +23,16 @@ pub const PALETTE: [([u8; 3], &str); 6] = [
     ([60, 60, 60], "black"),
 ];
 
+/// The legend a caption gives for `series`: `red = first, blue = second, …`.
+pub fn legend(series: &[Series]) -> String {
+    series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| format!("{} = {}", PALETTE[i % PALETTE.len()].1, s.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 const WIDTH: usize = 640;
 const HEIGHT: usize = 420;
 const MARGIN: usize = 40;
