@@ -55,8 +55,12 @@ const uint RAIN_SALT_SHELTER_X = 18u;
 const uint RAIN_SALT_SHELTER_Z = 19u;
 
 // How far below an occluder's top surface a drop must be to count as under it, metres: more
-// than the depth map's rounding and the slope of a surface across one texel of a few cm.
-const float RAIN_OCCLUSION_BIAS = 0.05;
+// than the depth map's rounding (d32f: far below a millimetre), and less than the thinnest
+// occluder, so a drop that has just passed through a 2 cm awning is caught the frame it does
+// (with 5 cm, 0.2 % of the drops crossing one slipped out under its downwind edge:
+// `downpour report accuracy`, tunnelling). Over a sloped surface the conservative 2x2 lookup
+// may recycle a drop a few centimetres before it lands, which no one sees.
+const float RAIN_OCCLUSION_BIAS = 0.01;
 
 // The box of rain around the camera: drops live in [low, high).
 struct RainVolume {

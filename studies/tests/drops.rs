@@ -154,16 +154,18 @@ fn the_occlusion_column_lets_nothing_fall_under_the_awning_where_the_naive_test_
     assert!(row.fraction(naive.tunnelled) > 0.5, "the naive test let {} drops through", naive.tunnelled);
     assert!(naive.deepest_under > 0.5, "tunnelled drops fall on under the awning");
 
-    // With a bias under the thickness, no drop is drawn under the awning at all.
-    let tight = row.outcome(CollisionTest::OcclusionColumnTightBias);
-    assert_eq!((tight.tunnelled, tight.under_before_stop), (0, 0), "{tight:?}");
-    assert!(tight.deepest_under == 0.0);
-
-    // With the library's bias, whatever is drawn under it is within the bias of its top.
+    // With the library's bias, under the awning's thickness, no drop is drawn under it at all.
+    assert!(OCCLUSION_BIAS < setup.thickness());
     let column = row.outcome(CollisionTest::OcclusionColumn);
-    let band = OCCLUSION_BIAS - setup.thickness();
-    assert!(column.deepest_under <= band + 1e-9, "drawn {:.3} m under the underside", column.deepest_under);
-    assert!(row.fraction(column.tunnelled) < 0.01, "{column:?}");
+    assert_eq!((column.tunnelled, column.under_before_stop), (0, 0), "{column:?}");
+    assert!(column.deepest_under == 0.0);
+
+    // With a bias over the thickness, whatever is drawn under it is within the bias of its top,
+    // and some is: the measure sees what the library's bias is chosen against.
+    let loose = row.outcome(CollisionTest::OcclusionColumnComparedBias);
+    let band = setup.compared_bias - setup.thickness();
+    assert!(loose.deepest_under <= band + 1e-9, "drawn {:.3} m under the underside", loose.deepest_under);
+    assert!(loose.under_before_stop > 0 && row.fraction(loose.tunnelled) < 0.01, "{loose:?}");
 
     let swept = row.outcome(CollisionTest::SweptSegment);
     assert_eq!((swept.tunnelled, swept.clipped_edge, swept.false_stops), (0, 0, 0), "{swept:?}");

@@ -15,8 +15,9 @@
 //!   covered where its centre lies over the slab, as a rasteriser covers it) and the lookup
 //!   (the nearest 2x2 texels, the highest counts). The map keeps the top surface only, so
 //!   everything under it counts as inside: a drop cannot step over a column.
-//! - [`CollisionTest::OcclusionColumnTightBias`]: the same with a bias under the slab's
-//!   thickness (half of it), to show what the library's bias costs on a thin occluder.
+//! - [`CollisionTest::OcclusionColumnComparedBias`]: the same with a bias more than the slab
+//!   is thick (5 cm, the library's until this study), to show what such a bias lets through a
+//!   thin occluder.
 //! - [`CollisionTest::SweptSegment`]: the segment from the old to the new position meets the
 //!   slab. With straight paths this is exact: the reference.
 //!
@@ -38,7 +39,7 @@ use super::fall::{fall_step, FallCase, FallMethod};
 
 /// How far below an occluder's top a drop must be to count as under it, metres
 /// (`RAIN_OCCLUSION_BIAS` in `includes/rain.glsl`).
-pub const OCCLUSION_BIAS: f64 = 0.05;
+pub const OCCLUSION_BIAS: f64 = 0.01;
 
 /// `hash_u32` of `includes/math.glsl`.
 pub fn hash_u32(x: u32) -> u32 {
@@ -161,21 +162,21 @@ pub enum CollisionTest {
     InsideSlab,
     /// (b) The library's rain-occlusion column test on the new position.
     OcclusionColumn,
-    /// (b') The same with [`TunnellingSetup::tight_bias`] in place of the library's bias.
-    OcclusionColumnTightBias,
+    /// (b') The same with [`TunnellingSetup::compared_bias`] in place of the library's bias.
+    OcclusionColumnComparedBias,
     /// (c) The segment the drop moved along this frame meets the slab.
     SweptSegment,
 }
 
 impl CollisionTest {
     pub const ALL: [CollisionTest; 4] =
-        [Self::InsideSlab, Self::OcclusionColumn, Self::OcclusionColumnTightBias, Self::SweptSegment];
+        [Self::InsideSlab, Self::OcclusionColumn, Self::OcclusionColumnComparedBias, Self::SweptSegment];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::InsideSlab => "new position inside the slab",
             Self::OcclusionColumn => "occlusion column (library)",
-            Self::OcclusionColumnTightBias => "occlusion column, bias under the thickness",
+            Self::OcclusionColumnComparedBias => "occlusion column, bias over the thickness",
             Self::SweptSegment => "swept segment",
         }
     }
@@ -192,19 +193,20 @@ pub struct TunnellingSetup {
     pub drops: u32,
     /// How far beyond the slab's footprint, metres, drops cross its top plane.
     pub margin: f64,
-    /// The bias of [`CollisionTest::OcclusionColumnTightBias`], metres.
-    pub tight_bias: f64,
+    /// The bias of [`CollisionTest::OcclusionColumnComparedBias`], metres.
+    pub compared_bias: f64,
 }
 
 impl TunnellingSetup {
     /// A 3 m × 1.5 m awning 2 cm thick at 2.50 m (top 2.52 m), in a 20 m square overhead
     /// view of 512² texels (the rain effect's `rain_occlusion`, 3.9 cm a texel); the rain
     /// effect's default drag (1.2/s: 8.2 m/s) and wind (1.5, 0, 0.3) m/s; `drops` drops
-    /// crossing its top plane within 0.25 m of its footprint; the tight bias 1 cm.
+    /// crossing its top plane within 0.25 m of its footprint; the compared bias 5 cm, more than
+    /// the awning is thick (the library's bias until this study showed what it let through).
     pub fn awning(drops: u32) -> Self {
         let slab = Slab { min: [-1.5, 2.50, -0.75], max: [1.5, 2.52, 0.75] };
         let map = OcclusionMap::of_slab(&slab, [0.0, 0.0], 10.0, 512);
-        Self { slab, map, k: 1.2, wind: [1.5, 0.0, 0.3], drops, margin: 0.25, tight_bias: 0.01 }
+        Self { slab, map, k: 1.2, wind: [1.5, 0.0, 0.3], drops, margin: 0.25, compared_bias: 0.05 }
     }
 
     pub fn terminal(&self) -> [f64; 3] {
@@ -243,7 +245,7 @@ impl TunnellingSetup {
         match test {
             CollisionTest::InsideSlab => self.slab.contains(new),
             CollisionTest::OcclusionColumn => self.map.occluded(new, OCCLUSION_BIAS),
-            CollisionTest::OcclusionColumnTightBias => self.map.occluded(new, self.tight_bias),
+            CollisionTest::OcclusionColumnComparedBias => self.map.occluded(new, self.compared_bias),
             CollisionTest::SweptSegment => self.slab.segment_hits(old, new),
         }
     }

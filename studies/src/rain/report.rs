@@ -10,7 +10,7 @@ use std::path::Path;
 use downpour_dsl::includes::IncludeLibrary;
 use downpour_runtime::vulkan::Device;
 
-use super::collision::{tunnelling, CollisionTest, TunnellingRow, TunnellingSetup, OCCLUSION_BIAS};
+use super::collision::{tunnelling, CollisionTest, TestOutcome, TunnellingRow, TunnellingSetup, OCCLUSION_BIAS};
 use super::fall::{cpu_ns_per_update, FallCase, FallError, FallMethod, QuadraticDrag};
 use super::kernel::{FallKernel, KernelError};
 use crate::report::{io, ReportError};
@@ -519,7 +519,7 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
          new position is inside the slab; (b) the library's rule, `rain_occluded` mirrored \
          (`studies/src/rain/collision.rs`): the new position is more than RAIN_OCCLUSION_BIAS = {OCCLUSION_BIAS} m \
          below the top surface the overhead map holds at the 2×2 texels nearest it (a texel holds the awning where \
-         its centre lies over it); (b′) the same with a bias of {:.0} cm, under the thickness; (c) the segment moved \
+         its centre lies over it); (b′) the same with a bias of {:.0} cm, more than the awning is thick (the library's until this study); (c) the segment moved \
          this frame meets the slab (exact here: paths at terminal velocity are straight). Of the drops whose path \
          meets the awning (*hits*), a drop *tunnelled* when its test never stopped it and it was drawn under the \
          awning (over its footprint, below its underside) on some frame. Fractions of the hits. Reproduce: \
@@ -535,13 +535,13 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
         setup.terminal()[1],
         setup.terminal()[2],
         setup.margin,
-        100.0 * setup.tight_bias,
+        100.0 * setup.compared_bias,
     );
     let _ = writeln!(
         md,
         "| fps | fall per frame (m) | hits | (a) inside the slab | (b) occlusion column (library) | (b′) column, {:.0} cm \
          bias | (c) swept segment |",
-        100.0 * setup.tight_bias
+        100.0 * setup.compared_bias
     );
     let _ = writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|");
     for r in tunnels {
@@ -554,7 +554,7 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
             r.hits,
             t(CollisionTest::InsideSlab),
             t(CollisionTest::OcclusionColumn),
-            t(CollisionTest::OcclusionColumnTightBias),
+            t(CollisionTest::OcclusionColumnComparedBias),
             t(CollisionTest::SweptSegment)
         );
     }
@@ -587,9 +587,17 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
             );
         }
     }
-    let column = |r: &TunnellingRow| *r.outcome(CollisionTest::OcclusionColumn);
-    let worst_column = tunnels.iter().map(|r| 100.0 * r.fraction(column(r).tunnelled)).fold(0.0f64, f64::max);
-    let worst_under = tunnels.iter().map(|r| 100.0 * r.fraction(column(r).under_before_stop)).fold(0.0f64, f64::max);
+    let worst = |test: CollisionTest, of: fn(&TestOutcome) -> u32| {
+        tunnels.iter().map(|r| 100.0 * r.fraction(of(r.outcome(test)))).fold(0.0f64, f64::max)
+    };
+    let library = (
+        worst(CollisionTest::OcclusionColumn, |o| o.tunnelled),
+        worst(CollisionTest::OcclusionColumn, |o| o.under_before_stop),
+    );
+    let compared = (
+        worst(CollisionTest::OcclusionColumnComparedBias, |o| o.tunnelled),
+        worst(CollisionTest::OcclusionColumnComparedBias, |o| o.under_before_stop),
+    );
     let steps = tunnels.iter().map(|r| r.step_length);
     let (shortest, longest) = (steps.clone().fold(f64::INFINITY, f64::min), steps.fold(0.0f64, f64::max));
     let _ = writeln!(
@@ -598,11 +606,12 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
          thickness / fall per frame ({:.0} cm against {:.0} to {:.0} cm), so most drops step over the awning at \
          every frame rate and rain falls under it. The column test cannot be stepped over: the map keeps only the \
          top surface, so everything beneath it is inside, and the 2×2 lookup reaches over the whole footprint. What \
-         it lets through is within its bias: with RAIN_OCCLUSION_BIAS ({:.0} cm) more than the awning is thick, a \
-         frame that ends up to {:.0} cm under the underside is drawn there (*under, then stopped*, up to {:.1}% of \
-         the hits, more at higher frame rates, where more frames land in that band), and the few such drops whose \
-         next frame is already past a downwind edge are never stopped (*tunnelled*, at most {:.2}%, never deeper \
-         than {:.0} cm). A bias under the thickness (b′) removes both: nothing is drawn under the awning. Only the \
+         it lets through is within its bias. With the library's RAIN_OCCLUSION_BIAS ({:.0} cm, under the awning's \
+         thickness) at most {:.2}% of the hits are drawn under the awning, at most {:.2}% never stopped. With a bias \
+         more than the awning is thick (b′, {:.0} cm, the library's until this study), a frame that ends up to {:.0} \
+         cm under the underside is drawn there (*under, then stopped*, up to {:.1}% of the hits, more at higher \
+         frame rates, where more frames land in that band), and the few such drops whose next frame is already past \
+         a downwind edge are never stopped (*tunnelled*, at most {:.2}%): the reason the bias is now 1 cm. Only the \
          swept test sees the path between frames; the column tests let drops cut the downwind corner (*clipped an \
          edge*, in proportion to the wind's drift per frame). The column's shadow is vertical, so it also stops \
          wind-blown drops that would pass under the awning's upwind edge (*stopped though missing*, counted over the \
@@ -611,9 +620,11 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
         100.0 * shortest,
         100.0 * longest,
         100.0 * OCCLUSION_BIAS,
-        100.0 * (OCCLUSION_BIAS - thickness),
-        worst_under,
-        worst_column,
-        100.0 * (OCCLUSION_BIAS - thickness),
+        library.1,
+        library.0,
+        100.0 * setup.compared_bias,
+        100.0 * (setup.compared_bias - thickness),
+        compared.1,
+        compared.0,
     );
 }
