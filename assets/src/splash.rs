@@ -47,126 +47,164 @@ fn random(n: u32, salt: u32) -> f32 {
     (z >> 40) as f32 / (1u64 << 24) as f32
 }
 
+/// How far above the surface the splash is seen from, radians: a camera a little above the
+/// street sees the crown's rim as an ellipse, its far side higher than its near one.
+const ELEVATION: f32 = 0.3;
+/// Where the impact point sits in the frame, as a fraction of its height above the bottom row:
+/// room for the near side of the base ring, which is below it on screen.
+const BASE: f32 = 0.08;
+
+/// One frame of the splash being drawn: density of water and the light it sends, per texel of
+/// the frame's drawable square (side `n`), row 0 at the top.
+struct Frame {
+    n: usize,
+    density: Vec<f32>,
+    light: Vec<f32>,
+}
+
+impl Frame {
+    fn new(n: usize) -> Self {
+        Self { n, density: vec![0.0; n * n], light: vec![0.0; n * n] }
+    }
+
+    /// Adds a soft round blob of water at (x, y) (x in [-1, 1] across the frame, y up from its
+    /// bottom in [0, 1]), `radius` in the same units (at least ~0.7 texel), `amount` of
+    /// density at its centre, sending `brightness`.
+    fn splat(&mut self, x: f32, y: f32, radius: f32, amount: f32, brightness: f32) {
+        let n = self.n as f32;
+        let (px, py) = ((x * 0.5 + 0.5) * n, (1.0 - y) * n);
+        let sigma = (radius * 0.5 * n).max(0.7);
+        let reach = (3.0 * sigma).ceil() as i32;
+        let (cx, cy) = (px.floor() as i32, py.floor() as i32);
+        for ty in cy - reach..=cy + reach {
+            for tx in cx - reach..=cx + reach {
+                if tx < 0 || ty < 0 || tx >= self.n as i32 || ty >= self.n as i32 {
+                    continue;
+                }
+                let (dx, dy) = (tx as f32 + 0.5 - px, ty as f32 + 0.5 - py);
+                let w = amount * (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
+                let i = ty as usize * self.n + tx as usize;
+                self.density[i] += w;
+                self.light[i] += w * brightness;
+            }
+        }
+    }
+
+    /// A point (x, y, z) of the splash in its own metres-free units (x across, y up, z away
+    /// from the viewer; the crown's radius is about 0.5) to the frame's (x, y).
+    fn project(x: f32, y: f32, z: f32) -> (f32, f32) {
+        (x, BASE + y * ELEVATION.cos() + z * ELEVATION.sin())
+    }
+
+    /// Coverage (1 − e^−density) and brightness of each texel.
+    fn texels(&self) -> impl Iterator<Item = (f32, f32)> + '_ {
+        self.density.iter().zip(&self.light).map(|(&d, &l)| {
+            let coverage = 1.0 - (-d).exp();
+            (coverage, if d > 0.0 { (l / d).clamp(0.0, 1.0) } else { 0.0 })
+        })
+    }
+}
+
 fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
 
-/// Coverage and brightness of the splash at time `t` in [0, 1] at the point (x, y) of the
-/// frame: x in [-1, 1] across it, y in [0, 1] up from the surface.
-pub fn sample(t: f32, x: f32, y: f32) -> (f32, f32) {
-    // (coverage, brightness) of each part, combined "over": coverage adds as 1 - Π(1 - a).
-    let mut clear = 1.0f32;
-    let mut light = 0.0f32;
-    let mut add = |a: f32, b: f32| {
-        let a = a.clamp(0.0, 1.0);
-        light += a * b * clear;
-        clear *= 1.0 - a;
-    };
+/// Draws the splash at time `t` in [0, 1] into a frame of side `n` texels.
+fn draw(t: f32, n: usize) -> Frame {
+    use std::f32::consts::PI;
+    let mut f = Frame::new(n);
     let fade = 1.0 - smoothstep(0.7, 1.0, t);
+    // The sheet's texel-sized splats: thin water adds a little density each.
+    let texel = 2.0 / n as f32;
 
-    // 1. The crown: radius ~ √t, height one arch that is gone by t = 0.65.
-    let radius = 0.18 + 0.55 * t.sqrt();
-    let rise = (t / 0.65).min(1.0);
-    let height = 0.5 * (std::f32::consts::PI * rise).sin().max(0.0).powf(0.8);
-    // The sheet flares outwards as it rises, a cup rather than a cylinder.
-    let flared = radius * (1.0 + 0.4 * (y / height.max(1e-3)).min(1.3));
-    if height > 1e-3 && x.abs() < flared {
-        let across = x / flared;
-        // Where on the rim this column is: the cusps are sharp cos(JETS · angle) peaks.
-        let angle = across.clamp(-1.0, 1.0).asin();
-        let cusp = (JETS as f32 * angle).cos().max(0.0).powi(4);
-        let top = height * (0.9 + 0.35 * cusp);
-        if y < top {
-            // Seen through the sheet: twice through the wall near the silhouette, where the
-            // path through it is longest.
-            // Soft at the silhouette (the sheet curves away) and thin low down, where it is
-            // still the crater's wall rather than a sheet in the air.
-            let path = 1.0 / (1.0 - across * across).max(0.04).sqrt();
-            let edge = 1.0 - smoothstep(0.85, 1.0, across.abs());
-            let density = 0.16 * path.min(4.0) * (y / top).powf(0.7) * edge;
-            let rim = smoothstep(top - 0.06, top, y) * edge;
-            add(density * fade + 0.5 * rim * fade, 0.55 + 0.45 * rim);
+    // 1. The crown: radius ~ √t, height one arch that is gone by t = 0.65, the sheet flaring
+    //    outwards as it rises, its rim broken into JETS cusps.
+    let radius = 0.15 + 0.4 * t.sqrt();
+    let height = 0.45 * (PI * (t / 0.65).min(1.0)).sin().max(0.0).powf(0.8);
+    if height > 1e-3 {
+        let around = 360;
+        let up = 32;
+        for i in 0..around {
+            let theta = 2.0 * PI * (i as f32 + 0.5) / around as f32;
+            let cusp = (JETS as f32 * theta).cos().max(0.0).powi(4);
+            let top = height * (0.85 + 0.4 * cusp);
+            // The near side faces the viewer and the lights behind come through it; the far
+            // side is seen through the sheet.
+            let near = theta.sin() < 0.0;
+            for j in 0..up {
+                let u = (j as f32 + 0.5) / up as f32;
+                let r = radius * (1.0 + 0.35 * u);
+                let (x, y) = Frame::project(r * theta.cos(), u * top, r * theta.sin());
+                // Thin low down, where it is still the crater's wall, thickest at the rim.
+                let rim = smoothstep(0.8, 1.0, u);
+                let amount = fade * (0.005 * u.powf(0.6) + 0.04 * rim);
+                let brightness = if near { 0.8 + 0.2 * rim } else { 0.55 + 0.2 * rim };
+                f.splat(x, y, texel, amount, brightness);
+            }
         }
     }
 
-    // 2. The droplets the cusps shed: born at the rim top from t = 0.2, ballistic after.
+    // 2. The droplets the cusps shed: born at the rim from t = 0.2, ballistic after.
     for j in 0..JETS {
         let born = 0.2 + 0.15 * random(j, 1);
         if t < born {
             continue;
         }
         let age = t - born;
-        let around = 2.0 * std::f32::consts::PI * (j as f32 + 0.5 * random(j, 2)) / JETS as f32;
-        let (side, depth) = (around.cos(), around.sin());
-        let out = 0.9 + 0.6 * random(j, 3);
-        let up = 1.6 + 0.8 * random(j, 4);
-        let start = 0.18 + 0.55 * born.sqrt();
-        let px = (start + out * age) * side;
-        let py = 0.5 * (1.0 + 0.18) * (std::f32::consts::PI * (born / 0.65).min(1.0)).sin() + up * age
-            - 0.5 * 9.0 * age * age;
-        if py <= 0.0 {
+        let theta = 2.0 * PI * (j as f32 + 0.5 * random(j, 2)) / JETS as f32;
+        let start = (0.15 + 0.4 * born.sqrt()) * 1.35;
+        let rim = 0.45 * (PI * (born / 0.65).min(1.0)).sin().max(0.0).powf(0.8) * 1.2;
+        let out = start + (0.7 + 0.5 * random(j, 3)) * age;
+        let y = rim + (1.1 + 0.6 * random(j, 4)) * age - 4.5 * age * age;
+        if y <= 0.0 {
             continue;
         }
-        let r = (0.045 - 0.03 * age).max(0.015) * (0.8 + 0.4 * random(j, 5));
-        let d = ((x - px).powi(2) + (y - py).powi(2)).sqrt();
-        // Droplets behind the crown are dimmer: the sheet is between them and the eye.
-        let behind = if depth < 0.0 { 0.6 } else { 1.0 };
-        add(fade * (1.0 - smoothstep(r * 0.6, r, d)), behind);
+        let r = (0.04 - 0.025 * age).max(0.018) * (0.8 + 0.4 * random(j, 5));
+        let (x, sy) = Frame::project(out * theta.cos(), y, out * theta.sin());
+        f.splat(x, sy, r, 2.5 * fade, if theta.sin() < 0.0 { 1.0 } else { 0.7 });
     }
 
     // 3. The Worthington jet: from t = 0.35 to 0.9, a droplet pinched off its top at the peak.
     if (0.35..0.9).contains(&t) {
         let phase = (t - 0.35) / 0.55;
-        let jet = 0.62 * (std::f32::consts::PI * phase).sin();
-        let width = 0.07 * (1.0 - 0.5 * phase);
-        if y < jet && x.abs() < width {
-            add(0.75 * fade * (1.0 - (x / width).powi(2)), 0.8);
+        let jet = 0.55 * (PI * phase).sin();
+        let width = 0.05 * (1.0 - 0.4 * phase);
+        let steps = (jet / texel * 2.0).ceil() as usize;
+        for k in 0..steps {
+            let h = (k as f32 + 0.5) / steps as f32 * jet;
+            let taper = 1.0 - 0.5 * (h / jet.max(1e-3));
+            let (x, y) = Frame::project(0.0, h, 0.0);
+            f.splat(x, y, width * taper, 0.5 * fade, 0.85);
         }
         if phase > 0.45 {
-            let drop_y = jet + 0.08 + 0.25 * (phase - 0.45);
-            let d = (x * x + (y - drop_y).powi(2)).sqrt();
-            add(fade * (1.0 - smoothstep(0.03, 0.05, d)), 1.0);
+            let (x, y) = Frame::project(0.0, jet + 0.07 + 0.2 * (phase - 0.45), 0.0);
+            f.splat(x, y, 0.045, 2.5 * fade, 1.0);
         }
     }
 
-    // 4. The base ring along the surface, spreading and thinning.
-    let ring = 0.25 + 0.75 * t;
-    if x.abs() < ring {
-        let thickness = 0.05 * (1.0 - 0.6 * t);
-        add(0.3 * fade * (1.0 - smoothstep(0.0, thickness, y)) * (1.0 - (x / ring).powi(2)), 0.5);
+    // 4. The base ring spreading along the surface, seen flattened.
+    let ring = 0.2 + 0.6 * t;
+    for i in 0..240 {
+        let theta = 2.0 * PI * (i as f32 + 0.5) / 240.0;
+        let (x, y) = Frame::project(ring * theta.cos(), 0.0, ring * theta.sin());
+        f.splat(x, y, texel, 0.06 * fade * (1.0 - t), 0.5);
     }
-    (1.0 - clear, if clear < 1.0 { light / (1.0 - clear) } else { 0.0 })
+    f
 }
 
 /// The atlas as grey-alpha texels (brightness, coverage), row-major.
 pub fn flipbook() -> Vec<[u8; 2]> {
     let (w, h) = atlas_size();
     let mut texels = vec![[0u8; 2]; (w * h) as usize];
-    let inner = (CELL - 2 * BORDER) as f32;
-    const SS: u32 = 4;
+    let inner = (CELL - 2 * BORDER) as usize;
     for frame in 0..FRAMES {
         let t = (frame as f32 + 0.5) / FRAMES as f32;
-        let (cx, cy) = ((frame % COLUMNS) * CELL, (frame / COLUMNS) * CELL);
-        for ty in BORDER..CELL - BORDER {
-            for tx in BORDER..CELL - BORDER {
-                let (mut a, mut b) = (0.0, 0.0);
-                for sy in 0..SS {
-                    for sx in 0..SS {
-                        let u = ((tx - BORDER) as f32 + (sx as f32 + 0.5) / SS as f32) / inner;
-                        let v = ((ty - BORDER) as f32 + (sy as f32 + 0.5) / SS as f32) / inner;
-                        // Row 0 is the top of the cell: the surface is at v = 1.
-                        let (coverage, brightness) = sample(t, 2.0 * u - 1.0, 1.0 - v);
-                        a += coverage;
-                        b += coverage * brightness;
-                    }
-                }
-                let n = (SS * SS) as f32;
-                let coverage = a / n;
-                let brightness = if a > 0.0 { b / a } else { 0.0 };
-                let i = ((cy + ty) * w + cx + tx) as usize;
-                texels[i] = [(brightness * 255.0).round() as u8, (coverage * 255.0).round() as u8];
-            }
+        let (cx, cy) = ((frame % COLUMNS) * CELL + BORDER, (frame / COLUMNS) * CELL + BORDER);
+        for (k, (coverage, brightness)) in draw(t, inner).texels().enumerate() {
+            let (x, y) = ((k % inner) as u32, (k / inner) as u32);
+            let i = ((cy + y) * w + cx + x) as usize;
+            texels[i] = [(brightness * 255.0).round() as u8, (coverage * 255.0).round() as u8];
         }
     }
     texels

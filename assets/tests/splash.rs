@@ -62,16 +62,19 @@ fn the_flipbook_plays_a_splash_that_rises_and_fades_on_the_surface() {
     assert!(coverage[0] < 0.6 * coverage[widest], "the splash does not grow: {coverage:?}");
     let last = coverage[FRAMES as usize - 1];
     assert!(last < 0.25 * coverage[widest], "the splash does not fade out: {coverage:?}");
-    // It rises well above the surface in the middle, and every frame but the faded last ones
-    // touches the surface (the bottom drawable row).
+    // It rises well above the surface in the middle, and while the crown stands (the first ten
+    // frames) it stands on the surface: water within a few texels of the impact row (8 % of the
+    // frame's height up, to leave room below for the near side of the base ring).
     let highest = frames.iter().map(|f| f.1).max().unwrap();
     assert!(highest > CELL / 3, "the splash never rises above {highest} texels");
     let texels = splash::flipbook();
     let (w, _) = atlas_size();
-    for f in 0..12 {
+    let inner = CELL - 2 * BORDER;
+    for f in 0..10 {
         let (cx, cy) = ((f % COLUMNS) * CELL, (f / COLUMNS) * CELL);
-        let row = cy + CELL - BORDER - 1;
-        let on_surface = (cx..cx + CELL).any(|x| texels[(row * w + x) as usize][1] > 32);
+        let impact = cy + BORDER + inner - 1 - (0.08 * inner as f32) as u32;
+        let on_surface = (impact - 3..=impact + 3)
+            .any(|row| (cx..cx + CELL).any(|x| texels[(row * w + x) as usize][1] > 32));
         assert!(on_surface, "frame {f} does not stand on the surface");
     }
 }

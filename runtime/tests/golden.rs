@@ -50,7 +50,7 @@ const DEFAULT_TOLERANCE: Tolerance = Tolerance { channel: 6, failing_fraction: 0
 
 /// Rain streaks are a pixel or two wide: another rasteriser's rounding moves some edges by one.
 /// FLIP's bounds are tight enough that the corner without its splashes (a few hundred pixels
-/// at this size, FLIP mean 0.007 and 99th percentile 0.07 on lavapipe) fails.
+/// at this size, FLIP mean 0.027 and 99th percentile 0.2 on lavapipe) fails.
 const RAIN_TOLERANCE: Tolerance = Tolerance { channel: 8, failing_fraction: 0.01, flip_mean: 0.004, flip_p99: 0.05 };
 
 /// Frames the rain scenes run before their golden frame (the last): the drops are simulated
