@@ -453,9 +453,7 @@ impl Effect {
                 Some(stride) if stride > 0 => b.stride = stride,
                 _ => {
                     let hint = match crate::parse::closest(&b.element, known) {
-                        Some(best) => {
-                            format!("did you mean `{best}`? the include library's structs: {}", known.join(", "))
-                        }
+                        Some(best) => format!("did you mean `{best}`?"),
                         None if known.is_empty() => "the include library declares no struct".to_owned(),
                         None => format!("the include library's structs: {}", known.join(", ")),
                     };

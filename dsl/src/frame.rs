@@ -472,7 +472,7 @@ pub fn resolve(
     for (order, u) in scene.effects.iter().enumerate() {
         let Some(effect) = effects.iter().find(|e| e.name == u.name) else {
             let hint = match closest(&u.name, &names) {
-                Some(b) => format!("did you mean `{b}`? the library's effects: {}", names.join(", ")),
+                Some(b) => format!("did you mean `{b}`?"),
                 None => format!("the library's effects: {}", names.join(", ")),
             };
             diags.push(
@@ -1150,6 +1150,26 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
         for (name, value, span) in &key.values {
             if let Some((i, v)) = lookup(name, value, span, diags) {
                 keys[i].push((key.time, v));
+            }
+            // Passes are created once for the whole render, so a keyframe of a pass's `when`
+            // would silently change nothing.
+            if let Some(pass) = effect.passes.iter().find(|p| p.when.as_deref() == Some(name.as_str())) {
+                diags.push(
+                    Diagnostic::at(
+                        &scene.file,
+                        span.clone(),
+                        format!(
+                            "`{}.{name}` decides whether pass `{}` runs, which is settled once for the whole render",
+                            effect.name, pass.name
+                        ),
+                    )
+                    .with_label("cannot be keyframed")
+                    .with_hint(format!(
+                        "set it under [effects.{}] for the whole scene; to fade the effect out over time, keyframe a \
+                         parameter its material reads",
+                        effect.name
+                    )),
+                );
             }
         }
     }
