@@ -173,7 +173,12 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
             ..Default::default()
         },
         pipeline_cache: Some(PathBuf::from("target/downpour/pipelines.bin")),
-        texture_dirs: vec![PathBuf::from("materials"), PathBuf::from("assets")],
+        // Texture defaults a material names (`rain/splash_flipbook.png`) are found in the
+        // library's folders: `--materials`, then the scene's own library folders.
+        texture_dirs: std::iter::once(paths.materials.clone())
+            .chain(paths.extra.iter().map(|(dir, _)| dir.clone()))
+            .chain([PathBuf::from("assets")])
+            .collect(),
         keep_frames: false,
         keep_unused: args.keep_unused,
         capture: Vec::new(),

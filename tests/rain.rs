@@ -244,11 +244,13 @@ fn stiff_drag_renders_steady_rain_at_its_terminal_velocity() {
     let keys = "[[effects.rain.keys]]\ntime = 0.0\nwind = [0.0, 0.0, 0.0]\n\n\
                 [[effects.rain.keys]]\ntime = 0.1\nwind = [0.0, 0.0, 0.0]\n\n\
                 [[effects.rain.keys]]\ntime = 0.2\nwind = [0.0, -8.0, 0.0]\n";
-    let stiff = with_rain_param(rain_scene_with(keys), "drag", SceneValue::Float(3000.0));
+    // The drops alone: splashes play on whatever the drops do.
+    let no_splashes = |s: Scene| with_rain_param(s, "splashes", SceneValue::Int(0));
+    let stiff = no_splashes(with_rain_param(rain_scene_with(keys), "drag", SceneValue::Float(3000.0)));
     let count = 8;
     let run = frames_of(&stiff, count);
     let without = frames_of(&without_rain(scene.clone()), count);
-    let default = frames_of(&scene, count);
+    let default = frames_of(&no_splashes(scene.clone()), count);
     let fractions: Vec<f64> = run.iter().zip(&without).map(|(a, b)| rain_fraction(&rain_added(a, b))).collect();
     let changed = |a: &Rgba8Image, b: &Rgba8Image| {
         luminance(a).iter().zip(luminance(b)).filter(|(x, y)| (*x - y).abs() > RAIN_THRESHOLD).count()
