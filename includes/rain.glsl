@@ -9,13 +9,14 @@
 //          shutter time (streak); a billboard corner, a world position and the artist's
 //          shading parameters (shading); frame.camera_pos, frame.proj, frame.viewport,
 //          frame.sun_* and frame.point_lights (lights); frame.lightning (flash opacity);
-//          frame.overhead_view_proj and the rain-occlusion depth map (occlusion).
+//          frame.overhead_view_proj and the rain-occlusion depth map (occlusion); the lit scene
+//          before the drops, a fragment position and frame.hdr (refraction).
 // outputs: RAIN_GRAVITY, RAIN_MIN_HALF_WIDTH_PIXELS, struct RainVolume, rain_volume,
 //          rain_wrap, rain_finite, RAIN_OCCLUSION_BIAS, rain_occluded, rain_drop_radius,
 //          rain_drop_drag, rain_terminal_velocity,
 //          rain_pixel_size, struct RainStreak, rain_streak, rain_streak_shape,
 //          rain_streak_fresnel, rain_volume_fade, rain_scatter_phase, rain_light_spread,
-//          rain_lights, rain_lightning_opacity, rain_milk.
+//          rain_lights, rain_lightning_opacity, rain_refracted, rain_milk.
 // units:   metres, seconds, m/s; k in 1/s; radiance linear HDR in the lightmaps' units (the
 //          lights' colour times intensity); pixels of the frame's viewport.
 // range:   the box is never empty: its floor is the higher of the ground and the camera's
@@ -286,6 +287,19 @@ vec3 rain_lights(vec3 world_pos, vec3 eye, float g) {
 float rain_lightning_opacity(float alpha) {
     float flash = saturate(lightning_brightness());
     return saturate(saturate(alpha) * (1.0 - saturate(frame.lightning.z) * flash));
+}
+
+// What a drop shows of the scene behind it (section 3.6.2's refraction): `behind`, the lit scene
+// as the HDR target stores it before the drops, at this fragment displaced across the streak
+// as a cylinder lens would, `strength` screen heights at the drop's edges (`across` is
+// corner.x, -1..1), in the frame's linear radiance (stored values over frame.hdr.x). Streaks
+// are near vertical, so the displacement is along the screen's x.
+vec3 rain_refracted(sampler2D behind, vec2 frag_coord, float across, float strength) {
+    vec2 uv = frag_coord * frame.viewport.zw;
+    float x = clamp(across, -1.0, 1.0);
+    uv.x += x * abs(x) * max(strength, 0.0) * frame.viewport.y * frame.viewport.z;
+    vec3 stored = texture(behind, clamp(uv, vec2(0.0), vec2(1.0))).rgb;
+    return dp_sanitize(stored / max(frame.hdr.x, 1e-6));
 }
 
 // The Hollywood trick of section 3.6.1: film crews add milk so rain reads on camera. `milk`

@@ -155,8 +155,50 @@ fn rain_adds_light_over_the_whole_frame_and_never_darkens_it() {
     );
     assert!(fraction > 0.04, "the rain changes {:.2}% of the pixels", 100.0 * fraction);
     assert_eq!(covered, 16, "rain in {covered} of 16 cells of the frame: {cells:?}");
-    // The streaks are added onto the scene (sort-free): no pixel gets darker.
+    // The streaks add their light over the scene they refract (sort-free), and the default
+    // refraction bends it too little to show a darker street through a drop than beside it.
     assert_eq!(darkened, 0, "{darkened} pixels darker with the rain");
+}
+
+/// A drop shows the scene behind it bent: the same drops drawn with no refraction and with a
+/// strong one (5 % of the frame's height at their edges: 7 pixels here) differ where the scene
+/// behind them changes across that reach (the lamp posts, the bulbs, the horizon), and not where
+/// it is flat (the dark sky, the middle of the street): the drop shows the street beside it,
+/// which is only different from what is behind it where the street changes.
+#[test]
+fn drops_refract_the_scene_behind_them() {
+    let drops = |refraction: f64| {
+        let scene = with_rain_param(rain_scene(), "refraction", SceneValue::Float(refraction));
+        frames_of(&with_rain_param(scene, "splashes", SceneValue::Int(0)), 3).pop().unwrap()
+    };
+    let (straight, bent) = (drops(0.0), drops(0.05));
+    let behind = luminance(&frames_of(&without_rain(rain_scene()), 3)[2]);
+    let [w, h] = SIZE.map(|v| v as usize);
+    let reach = 8;
+    let (a, b) = (luminance(&straight), luminance(&bent));
+    let (mut at_edges, mut flat) = ((0usize, 0usize), (0usize, 0usize));
+    for y in 0..h {
+        for x in reach..w - reach {
+            let around = (x - reach..=x + reach).map(|i| behind[y * w + i]);
+            let (lo, hi) = around.fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+            let differs = (a[y * w + x] - b[y * w + x]).abs() > 2.0;
+            let bin = if hi - lo > 40.0 { &mut at_edges } else if hi - lo < 1.0 { &mut flat } else { continue };
+            bin.0 += usize::from(differs);
+            bin.1 += 1;
+        }
+    }
+    let share = |(n, of): (usize, usize)| n as f64 / of.max(1) as f64;
+    eprintln!(
+        "refraction changes (by more than 2 levels) {:.2}% of the pixels where the scene behind changes across {reach} px ({} pixels), \
+         {:.3}% where it is flat ({} pixels)",
+        100.0 * share(at_edges),
+        at_edges.1,
+        100.0 * share(flat),
+        flat.1
+    );
+    assert!(at_edges.1 > 200 && flat.1 > 2000, "regions: {at_edges:?} {flat:?}");
+    assert!(share(at_edges) > 0.005, "drops show nothing of the scene beside them: {at_edges:?}");
+    assert!(share(flat) < 0.1 * share(at_edges), "refraction changes flat regions: {flat:?} against {at_edges:?}");
 }
 
 /// Where a world point lands in the image, from the scene's first camera key.
