@@ -182,7 +182,13 @@ fn drops_refract_the_scene_behind_them() {
             let around = (x - reach..=x + reach).map(|i| behind[y * w + i]);
             let (lo, hi) = around.fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
             let differs = (a[y * w + x] - b[y * w + x]).abs() > 2.0;
-            let bin = if hi - lo > 40.0 { &mut at_edges } else if hi - lo < 1.0 { &mut flat } else { continue };
+            let bin = if hi - lo > 40.0 {
+                &mut at_edges
+            } else if hi - lo < 1.0 {
+                &mut flat
+            } else {
+                continue;
+            };
             bin.0 += usize::from(differs);
             bin.1 += 1;
         }

@@ -73,8 +73,8 @@ fn the_flipbook_plays_a_splash_that_rises_and_fades_on_the_surface() {
     for f in 0..10 {
         let (cx, cy) = ((f % COLUMNS) * CELL, (f / COLUMNS) * CELL);
         let impact = cy + BORDER + inner - 1 - (0.08 * inner as f32) as u32;
-        let on_surface = (impact - 3..=impact + 3)
-            .any(|row| (cx..cx + CELL).any(|x| texels[(row * w + x) as usize][1] > 32));
+        let on_surface =
+            (impact - 3..=impact + 3).any(|row| (cx..cx + CELL).any(|x| texels[(row * w + x) as usize][1] > 32));
         assert!(on_surface, "frame {f} does not stand on the surface");
     }
 }

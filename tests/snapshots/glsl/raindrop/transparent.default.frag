@@ -4,7 +4,7 @@
 // include particles bfdfc2cb (1 of 4 functions)
 // include fresnel 88d861a2 (2 of 3 functions)
 // include lightning 0ef3d890 (1 of 4 functions)
-// include rain 6e09eaa7 (8 of 17 functions)
+// include rain b13fe047 (9 of 18 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -58,8 +58,10 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float forward_scatter; // offset 36 (float)
     float lightning_gain; // offset 40 (float)
     float milk; // offset 44 (float)
-    vec3 volume; // offset 48 (vec3)
+    float refraction; // offset 48 (float)
+    vec3 volume; // offset 64 (vec3)
 } params;
+layout(set = 1, binding = 1) uniform sampler2D behind;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -121,7 +123,7 @@ layout(location = 0) out vec4 out_color;
 
 #include "rain.glsl"
 
-#line 45 "materials/rain/raindrop.toml"
+#line 51 "materials/rain/raindrop.toml"
 ParticleOut particle(ParticleIn p) {
     vec3 eye = frame.camera_pos.xyz;
     // A faint ripple along the streak, as the drop's oscillation leaves in a long exposure.
@@ -135,8 +137,9 @@ ParticleOut particle(ParticleIn p) {
     // Fogged drops fade into the fog instead of adding light through it.
     float fog = saturate(p.fog) * saturate(frame.fog_params.z);
     ParticleOut o;
-    o.color = rain_milk(light, params.milk) * (1.0 - fog);
     o.alpha = rain_lightning_opacity(alpha);
+    o.color = rain_refracted(behind, gl_FragCoord.xy, p.corner.x, params.refraction)
+        + rain_milk(light, params.milk) * (1.0 - fog);
     return o;
 }
 

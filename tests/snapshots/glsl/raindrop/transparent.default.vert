@@ -4,7 +4,7 @@
 // include particles bfdfc2cb (0 of 4 functions)
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (0 of 4 functions)
-// include rain 6e09eaa7 (3 of 17 functions)
+// include rain b13fe047 (3 of 18 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -58,8 +58,10 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float forward_scatter; // offset 36 (float)
     float lightning_gain; // offset 40 (float)
     float milk; // offset 44 (float)
-    vec3 volume; // offset 48 (vec3)
+    float refraction; // offset 48 (float)
+    vec3 volume; // offset 64 (vec3)
 } params;
+layout(set = 1, binding = 1) uniform sampler2D behind;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -121,7 +123,7 @@ layout(location = 0) out vec4 out_color;
 
 #include "rain.glsl"
 
-#line 30 "materials/rain/raindrop.toml"
+#line 36 "materials/rain/raindrop.toml"
 // A raindrop has no age to shade by: the hook hands the fragment stage its visibility in
 // `life` instead, the fraction of the drawn width the drop covers times its fade-in below the
 // top of the box (the simulation's life is the fraction of the box's height it has fallen).
