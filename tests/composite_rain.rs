@@ -39,10 +39,13 @@ fn scene_with_effects(effects: &str) -> Scene {
     let text = std::fs::read_to_string(&path).unwrap();
     let objects = text.split("\n[effects.").next().unwrap();
     let file = Arc::new(SourceFile::new("scenes/rain/scene.toml", path.clone(), format!("{objects}\n{effects}")));
-    parse_scene(file, path.parent().unwrap().to_path_buf()).unwrap_or_else(|d| panic!("{d}"))
+    let mut scene = parse_scene(file, path.parent().unwrap().to_path_buf()).unwrap_or_else(|d| panic!("{d}"));
+    // The composite rain alone: the light cones' drifting fog has periods of its own.
+    scene.objects.retain(|o| !o.name.starts_with("light_cone"));
+    scene
 }
 
-/// The rain scene without its raindrop particles, with the composite rain and `extra` (more
+/// The rain scene without its raindrop particles and light cones, with the composite rain and `extra` (more
 /// tables, such as the lightning's keys or an effect's keyframes).
 fn composite_scene_with(extra: &str) -> Scene {
     scene_with_effects(&format!(
