@@ -25,8 +25,9 @@
 //          [0, 1) for any finite time and a period of at least 1 ms; every pattern that moves
 //          repeats exactly with it, so times t and t + period render the same frame. The rain
 //          quad's turn falls back to the object's own facing when the eye is straight above or
-//          below its middle. light_cone_rain_streaks uses screen-space derivatives: fragment
-//          stage only.
+//          below its middle. light_cone_rain_streaks takes the pixel's footprint in the
+//          plane (`fwidth` of the point, which the fragment stage computes), so the module
+//          compiles in every stage.
 
 #include "math.glsl"
 
@@ -199,7 +200,7 @@ float light_cone_rain_scroll(float phase, float period, float speed) {
 // Anti-aliased as a mip-mapped rain texture would be: a streak thinner than the pixel is
 // widened to it and dimmed by the same ratio, and where a pixel spans more than a column or a
 // streak's length the layer fades to its mean.
-float light_cone_streak_layer(vec2 p, float scroll, float spacing, float len, float half_width, uint salt) {
+float light_cone_streak_layer(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width, uint salt) {
     float column = floor(p.x / spacing);
     uint id = hash_u32(uint(mod(column, 4096.0)) ^ hash_u32(salt));
     float centre = (column + 0.2 + 0.6 * random01(id)) * spacing;
@@ -208,7 +209,7 @@ float light_cone_streak_layer(vec2 p, float scroll, float spacing, float len, fl
     float gap = LIGHT_CONE_RAIN_TILE / dashes;
     float t = fract((p.y + scroll) / gap + random01(hash_u32(id ^ 0x2545u))) * gap;
     float along = smoothstep(0.0, 0.35 * len, t) * (1.0 - smoothstep(0.5 * len, len, t));
-    vec2 footprint = max(fwidth(p), vec2(1e-6));
+    vec2 footprint = max(abs(pixel), vec2(1e-6));
     float w = max(half_width, 0.75 * footprint.x);
     float across = saturate(1.0 - abs(p.x - centre) / w) * (half_width / w);
     // The layer's mean: a tent of area half_width per column, 0.575 len of dash per gap, two
@@ -220,12 +221,14 @@ float light_cone_streak_layer(vec2 p, float scroll, float spacing, float len, fl
 
 // The rain on the quad: two layers of streaks, the second's columns 0.62 times as far apart,
 // scrolled down by `scroll` (light_cone_rain_scroll). Spacing, length and width are clamped to
-// at least 1 mm and the length to 90 % of the shortest gap between streaks.
-float light_cone_rain_streaks(vec2 p, float scroll, float spacing, float len, float half_width) {
+// at least 1 mm and the length to 90 % of the shortest gap between streaks. `pixel` is the
+// pixel's footprint at p (`fwidth(p)` in the fragment stage).
+float light_cone_rain_streaks(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width) {
     float s = max(dp_sanitize(spacing), 1e-3);
     float l = clamp(dp_sanitize(len), 1e-3, 0.3 * LIGHT_CONE_RAIN_TILE);
     float w = max(dp_sanitize(half_width), 1e-3);
-    return light_cone_streak_layer(p, scroll, s, l, w, 51u) + light_cone_streak_layer(p, scroll, 0.62 * s, l, w, 52u);
+    return light_cone_streak_layer(p, pixel, scroll, s, l, w, 51u)
+        + light_cone_streak_layer(p, pixel, scroll, 0.62 * s, l, w, 52u);
 }
 
 // Light added by the transparent pass (blend = "additive": colour times alpha, and alpha added

@@ -35,8 +35,9 @@
 //          so the halo shows only where that surface is seen edge-on. Silhouette and fades are
 //          in [0, 1]: the silhouette is 1 where one face is towards the eye and the other away,
 //          and falls to 0 as the nearer face turns towards (or away from) the eye by `width`
-//          in n.v. The streak and ring patterns are in [0, 1] and use screen-space derivatives
-//          (fragment stage only): a pattern finer than a pixel is widened to it and dimmed by
+//          in n.v. The streak and ring patterns are in [0, 1] and take the pixel's footprint
+//          (`fwidth` of their coordinate, which the fragment stage computes, so the module
+//          compiles in every stage): a pattern finer than a pixel is widened to it and dimmed by
 //          the same ratio, and where a pixel spans more than a streak's column the streaks fade
 //          to their mean. A splash's rings stay inside its cell (their radius is clamped to
 //          half the cell), so one cell's lookup is the whole pattern. Light is >= 0 and finite;
@@ -175,7 +176,7 @@ float rain_halo_scroll(RainSurfaceClock c, float speed) {
 // jittered place across it, two to four a tile at random heights, each `len` long with tapered
 // ends and `half_width` each side of its line, brightness 0.4 to 1. Anti-aliased as a
 // mip-mapped texture would be (see the range above).
-float rain_halo_layer(vec2 p, float scroll, float spacing, float len, float half_width, uint salt) {
+float rain_halo_layer(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width, uint salt) {
     float column = floor(p.x / spacing);
     uint id = hash_u32(uint(int(column)) ^ hash_u32(salt));
     float centre = (column + 0.2 + 0.6 * random01(id)) * spacing;
@@ -184,7 +185,7 @@ float rain_halo_layer(vec2 p, float scroll, float spacing, float len, float half
     float gap = RAIN_HALO_TILE / dashes;
     float t = fract((p.y - scroll) / gap + random01(hash_u32(id ^ 0x2545u))) * gap;
     float along = smoothstep(0.0, 0.3 * len, t) * (1.0 - smoothstep(0.5 * len, len, t));
-    vec2 footprint = max(fwidth(p), vec2(1e-6));
+    vec2 footprint = max(abs(pixel), vec2(1e-6));
     float w = max(half_width, 0.75 * footprint.x);
     float across = saturate(1.0 - abs(p.x - centre) / w) * (half_width / w);
     // The layer's mean: a tent of area half_width per column, 0.6 len of dash per gap, three
@@ -196,12 +197,14 @@ float rain_halo_layer(vec2 p, float scroll, float spacing, float len, float half
 
 // The halo's streaks: two layers, the second's columns 0.62 times as far apart, scrolled down by
 // `scroll` (rain_halo_scroll), at most 1. Spacing, length and width are clamped to at least
-// 1 mm and the length to 90 % of the shortest gap between streaks.
-float rain_halo_streaks(vec2 p, float scroll, float spacing, float len, float half_width) {
+// 1 mm and the length to 90 % of the shortest gap between streaks. `pixel` is the pixel's
+// footprint at p (`fwidth(p)` in the fragment stage).
+float rain_halo_streaks(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width) {
     float s = max(dp_sanitize(spacing), 1e-3);
     float l = clamp(dp_sanitize(len), 1e-3, 0.9 * RAIN_HALO_TILE / 4.0);
     float w = max(dp_sanitize(half_width), 1e-3);
-    return saturate(rain_halo_layer(p, scroll, s, l, w, 61u) + rain_halo_layer(p, scroll, 0.62 * s, l, w, 62u));
+    return saturate(rain_halo_layer(p, pixel, scroll, s, l, w, 61u)
+        + rain_halo_layer(p, pixel, scroll, 0.62 * s, l, w, 62u));
 }
 
 // ---- Splatter shells ------------------------------------------------------------------------
@@ -266,9 +269,10 @@ float rain_splash_fade(float age) {
 }
 
 // The ring `radius` metres round the splash at `distance` from its centre, `half_width` each
-// side of its line: a tent, widened to 0.75 of a pixel and dimmed by the same ratio.
-float rain_splash_ring(float distance, float radius, float half_width) {
-    float footprint = max(fwidth(distance), 1e-6);
+// side of its line: a tent, widened to 0.75 of a pixel and dimmed by the same ratio. `pixel` is
+// the pixel's footprint in distance (`fwidth(distance)` in the fragment stage).
+float rain_splash_ring(float distance, float pixel, float radius, float half_width) {
+    float footprint = max(abs(pixel), 1e-6);
     float h = max(dp_sanitize(half_width), 1e-4);
     float w = max(h, 0.75 * footprint);
     return saturate(1.0 - abs(distance - radius) / w) * (h / w);

@@ -5,7 +5,7 @@
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (1 of 4 functions)
 // include rain b13fe047 (4 of 18 functions)
-// include rain_surface d2c19196 (9 of 17 functions)
+// include rain_surface 82e2a64c (9 of 17 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -146,7 +146,7 @@ SurfaceOut surface(SurfaceIn s) {
     vec3 out_dir = s.front_facing ? s.normal : -s.normal;
     RainSurfaceClock clock = rain_surface_clock(params.period);
     vec2 p = rain_fin_plane(s.world_pos, s.tangent.xyz, out_dir);
-    float rain = rain_halo_streaks(p, rain_halo_scroll(clock, params.speed), params.streak_spacing,
+    float rain = rain_halo_streaks(p, fwidth(p), rain_halo_scroll(clock, params.speed), params.streak_spacing,
         params.streak_length, 0.5 * params.streak_width);
     float amount = params.intensity * (params.mist + params.streaks * rain)
         * saturate(s.tangent.w) * rain_fin_tip_fade(s.uv0.y, params.tip_falloff);

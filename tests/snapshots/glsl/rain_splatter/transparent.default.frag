@@ -5,7 +5,7 @@
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (1 of 4 functions)
 // include rain b13fe047 (4 of 18 functions)
-// include rain_surface d2c19196 (10 of 17 functions)
+// include rain_surface 82e2a64c (10 of 17 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -151,7 +151,8 @@ SurfaceOut surface(SurfaceIn s) {
     RainSplash splash = rain_splash(s.world_pos.xz, params.cell_size, clock, lives, reach, params.jitter,
         params.phase_spread, params.density);
     float radius = rain_splash_radius(splash.age, params.radius, params.flare, height, params.cell_size);
-    float ring = rain_splash_ring(distance(s.world_pos.xz, splash.centre), radius, 0.5 * params.ring_width);
+    float d = distance(s.world_pos.xz, splash.centre);
+    float ring = rain_splash_ring(d, fwidth(d), radius, 0.5 * params.ring_width);
     float amount = params.opacity * splash.live * ring * rain_splash_fade(splash.age)
         * rain_splash_crown(splash.age, height, shell, params.crown_height);
     // Far splatters fade into the scene's fog (Listing 1) instead of shining through it.
