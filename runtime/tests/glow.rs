@@ -227,7 +227,14 @@ fn scene_pack(dir: &Path, scene: &Scene) -> Arc<Pack> {
 
 fn first_frame(pack: &Arc<Pack>, scene: &Scene) -> Rgba8Image {
     let device = common::validating_device();
-    let options = RenderOptions { frames: Some(1), size: Some(SIZE), keep_frames: true, ..RenderOptions::default() };
+    let options = RenderOptions {
+        frames: Some(1),
+        size: Some(SIZE),
+        keep_frames: true,
+        // Texture defaults the materials name (the rainfall, the splash flipbook).
+        texture_dirs: vec![support::repo_root().join("materials")],
+        ..RenderOptions::default()
+    };
     let out = render_on(&device, scene, Arc::clone(pack), &options).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
     assert_eq!(out.report.validation_messages, 0);
     common::finish(device);
@@ -239,9 +246,13 @@ fn the_lamps_glow_with_smooth_halos_and_nothing_else_changes() {
     let path = support::repo_root().join("scenes/toyshop/scene.toml");
     let mut scene = downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()));
     assert!(scene.enables("glow"), "the ToyShop frame has its glow on");
-    // The raindrops add light (and glow) all over the frame and move from frame to frame: the
-    // glow is measured on the corner without them.
-    scene.effects.retain(|e| e.name != "rain");
+    // The rain (drops, splashes, composite layers, halos on the taxi, the rain in the light
+    // cones) and the cones' fog add light and glow all over the frame and move from frame to
+    // frame: the glow is measured on the corner without them.
+    scene.effects.retain(|e| e.name != "rain" && e.name != "rain_composite");
+    scene.objects.retain(|o| {
+        !o.name.starts_with("light_cone") && !o.name.starts_with("taxi_halo") && !o.name.starts_with("taxi_splatter")
+    });
     let dir = tempfile::tempdir().expect("temp dir");
     let pack = scene_pack(dir.path(), &scene);
     let mut plain_scene = scene.clone();
