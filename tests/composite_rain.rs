@@ -18,7 +18,7 @@ mod common;
 
 use std::sync::{Arc, OnceLock};
 
-use common::repo;
+use common::{luminance, repo};
 use downpour_dsl::build::{self, build_scene_pack, BuildOptions, LibraryPaths};
 use downpour_dsl::frame::Culled;
 use downpour_dsl::pack::Pack;
@@ -89,16 +89,7 @@ fn pack() -> Arc<Pack> {
     static PACK: OnceLock<Arc<Pack>> = OnceLock::new();
     Arc::clone(PACK.get_or_init(|| {
         let scene = book_scene();
-        let dir = tempfile::tempdir().unwrap();
-        let options = BuildOptions {
-            out: dir.path().join("composite_rain.pack"),
-            cache: Some(repo().join("target/downpour-test-cache")),
-            jobs: 2,
-            pack_budget: 1000,
-            progress: &|_, _| {},
-        };
-        build_scene_pack(&LibraryPaths::in_repository(&repo()), &scene, &options).unwrap_or_else(|d| panic!("{d}"));
-        Arc::new(Pack::read(&options.out).unwrap())
+        Arc::new(common::scene_pack(&scene))
     }))
 }
 
@@ -116,15 +107,6 @@ fn frames_of(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
     let output = render(scene, pack(), &options).unwrap_or_else(|e| panic!("render: {e}"));
     assert_eq!(output.report.validation_messages, 0, "validation: {:?}", output.report.validation);
     output.frames
-}
-
-/// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
-fn luminance(image: &Rgba8Image) -> Vec<f64> {
-    image
-        .pixels
-        .chunks_exact(4)
-        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
-        .collect()
 }
 
 /// What the composite adds to each pixel's luminance (negative where it darkens).

@@ -18,8 +18,7 @@ mod common;
 
 use std::sync::{Arc, OnceLock};
 
-use common::repo;
-use downpour_dsl::build::{build_scene_pack, BuildOptions, LibraryPaths};
+use common::{luminance, repo};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::Scene;
 use downpour_dsl::scene_parse::parse_scene;
@@ -79,16 +78,7 @@ fn pack() -> Arc<Pack> {
     static PACK: OnceLock<Arc<Pack>> = OnceLock::new();
     Arc::clone(PACK.get_or_init(|| {
         let scene = scene_with(&[cone("", [0.0; 3]), cone_rain("", [0.0; 3])]);
-        let dir = tempfile::tempdir().unwrap();
-        let options = BuildOptions {
-            out: dir.path().join("light_cones.pack"),
-            cache: Some(repo().join("target/downpour-test-cache")),
-            jobs: 2,
-            pack_budget: 1000,
-            progress: &|_, _| {},
-        };
-        build_scene_pack(&LibraryPaths::in_repository(&repo()), &scene, &options).unwrap_or_else(|d| panic!("{d}"));
-        Arc::new(Pack::read(&options.out).unwrap())
+        Arc::new(common::scene_pack(&scene))
     }))
 }
 
@@ -110,15 +100,6 @@ fn frames(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
 
 fn scene_size_frames(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
     render_scene(scene, count, SCENE_SIZE, false).frames
-}
-
-/// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
-fn luminance(image: &Rgba8Image) -> Vec<f64> {
-    image
-        .pixels
-        .chunks_exact(4)
-        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
-        .collect()
 }
 
 fn added(with: &Rgba8Image, without: &Rgba8Image) -> Vec<f64> {

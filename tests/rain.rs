@@ -14,8 +14,8 @@ mod common;
 
 use std::sync::{Arc, OnceLock};
 
-use common::repo;
-use downpour_dsl::build::{self, build_scene_pack, BuildOptions, LibraryPaths};
+use common::{luminance, repo};
+use downpour_dsl::build::{self, LibraryPaths};
 use downpour_dsl::effect::{PassKind, Size};
 use downpour_dsl::frame::ResourceDecl;
 use downpour_dsl::pack::Pack;
@@ -63,16 +63,7 @@ fn pack() -> Arc<Pack> {
     static PACK: OnceLock<Arc<Pack>> = OnceLock::new();
     Arc::clone(PACK.get_or_init(|| {
         let scene = rain_scene();
-        let dir = tempfile::tempdir().unwrap();
-        let options = BuildOptions {
-            out: dir.path().join("rain.pack"),
-            cache: Some(repo().join("target/downpour-test-cache")),
-            jobs: 2,
-            pack_budget: 1000,
-            progress: &|_, _| {},
-        };
-        build_scene_pack(&LibraryPaths::in_repository(&repo()), &scene, &options).unwrap_or_else(|d| panic!("{d}"));
-        Arc::new(Pack::read(&options.out).unwrap())
+        Arc::new(common::scene_pack(&scene))
     }))
 }
 
@@ -88,15 +79,6 @@ fn frames_of(scene: &Scene, count: u32) -> Vec<Rgba8Image> {
 /// Textures the materials name (the splash flipbook) are found in the library's folder.
 fn options() -> RenderOptions {
     RenderOptions { texture_dirs: vec![repo().join("materials")], ..RenderOptions::default() }
-}
-
-/// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
-fn luminance(image: &Rgba8Image) -> Vec<f64> {
-    image
-        .pixels
-        .chunks_exact(4)
-        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
-        .collect()
 }
 
 /// What the rain adds to each pixel's luminance (negative where it darkens).

@@ -14,7 +14,6 @@ mod common;
 use std::sync::{Arc, OnceLock};
 
 use common::{project, repo};
-use downpour_dsl::build::{build_scene_pack, BuildOptions, LibraryPaths};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::scene::{CameraKey, LightningKey, ParamOverride, Scene};
 use downpour_dsl::scene_parse::load_scene;
@@ -55,18 +54,7 @@ fn with_camera(mut scene: Scene, position: [f32; 3], target: [f32; 3]) -> Scene 
 /// One scene pack for every test: parameters, objects and the camera select no other permutation.
 fn pack() -> Arc<Pack> {
     static PACK: OnceLock<Arc<Pack>> = OnceLock::new();
-    Arc::clone(PACK.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let options = BuildOptions {
-            out: dir.path().join("rain_halos.pack"),
-            cache: Some(repo().join("target/downpour-test-cache")),
-            jobs: 2,
-            pack_budget: 1000,
-            progress: &|_, _| {},
-        };
-        build_scene_pack(&LibraryPaths::in_repository(&repo()), &scene(), &options).unwrap_or_else(|d| panic!("{d}"));
-        Arc::new(Pack::read(&options.out).unwrap())
-    }))
+    Arc::clone(PACK.get_or_init(|| Arc::new(common::scene_pack(&scene()))))
 }
 
 fn frames(scene: &Scene, count: u32) -> Vec<Rgba8Image> {

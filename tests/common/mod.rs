@@ -45,3 +45,41 @@ pub fn project(scene: &downpour_dsl::scene::Scene, p: [f64; 3], w: u32, h: u32) 
     let ndc = (f * x / (z * aspect), f * y / z);
     ((ndc.0 + 1.0) / 2.0 * f64::from(w), (1.0 - ndc.1) / 2.0 * f64::from(h))
 }
+
+/// The scene pack of `scene` built from the repository's library into a temporary file
+/// (through the shared test cache), read back.
+pub fn scene_pack(scene: &downpour_dsl::scene::Scene) -> downpour_dsl::pack::Pack {
+    use downpour_dsl::build::{build_scene_pack, BuildOptions, LibraryPaths};
+    let dir = tempfile::tempdir().expect("temp dir");
+    let options = BuildOptions {
+        out: dir.path().join("scene.pack"),
+        cache: Some(repo().join("target/downpour-test-cache")),
+        jobs: 2,
+        pack_budget: 1000,
+        progress: &|_, _| {},
+    };
+    build_scene_pack(&LibraryPaths::in_repository(&repo()), scene, &options).unwrap_or_else(|d| panic!("{d}"));
+    downpour_dsl::pack::Pack::read(&options.out).expect("read the pack back")
+}
+
+/// Render options for `frames` frames at `size`, keeping them, with the texture defaults the
+/// materials name (the splash flipbook, the rainfall) found in the library's folder, as
+/// `downpour render` finds them.
+pub fn render_options(frames: u32, size: [u32; 2]) -> downpour_runtime::render::RenderOptions {
+    downpour_runtime::render::RenderOptions {
+        frames: Some(frames),
+        size: Some(size),
+        keep_frames: true,
+        texture_dirs: vec![repo().join("materials")],
+        ..Default::default()
+    }
+}
+
+/// Rec. 709 luminance of each pixel, on the 0-255 scale of the encoded bytes.
+pub fn luminance(image: &downpour_runtime::vulkan::Rgba8Image) -> Vec<f64> {
+    image
+        .pixels
+        .chunks_exact(4)
+        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
+        .collect()
+}
