@@ -30,6 +30,7 @@
 //          compiles in every stage.
 
 #include "math.glsl"
+#include "rain.glsl"
 
 struct LightCone {
     float top_radius;       // at the lamp's head, metres
@@ -194,41 +195,16 @@ float light_cone_rain_scroll(float phase, float period, float speed) {
     return fract(phase * tiles) * LIGHT_CONE_RAIN_TILE;
 }
 
-// One layer of streaks at p = (metres across the quad, metres up): a column every `spacing`
-// metres with one streak at a jittered place in it, one to three streaks per tile at a random
-// height, each `len` long with tapered ends and `half_width` metres each side of its line.
-// Anti-aliased as a mip-mapped rain texture would be: a streak thinner than the pixel is
-// widened to it and dimmed by the same ratio, and where a pixel spans more than a column or a
-// streak's length the layer fades to its mean.
-float light_cone_streak_layer(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width, uint salt) {
-    float column = floor(p.x / spacing);
-    uint id = hash_u32(uint(mod(column, 4096.0)) ^ hash_u32(salt));
-    float centre = (column + 0.2 + 0.6 * random01(id)) * spacing;
-    float dashes = 1.0 + floor(2.999 * random01(hash_u32(id ^ 0x9e37u)));
-    float brightness = 0.4 + 0.6 * random01(hash_u32(id ^ 0x51edu));
-    float gap = LIGHT_CONE_RAIN_TILE / dashes;
-    float t = fract((p.y + scroll) / gap + random01(hash_u32(id ^ 0x2545u))) * gap;
-    float along = smoothstep(0.0, 0.35 * len, t) * (1.0 - smoothstep(0.5 * len, len, t));
-    vec2 footprint = max(abs(pixel), vec2(1e-6));
-    float w = max(half_width, 0.75 * footprint.x);
-    float across = saturate(1.0 - abs(p.x - centre) / w) * (half_width / w);
-    // The layer's mean: a tent of area half_width per column, 0.575 len of dash per gap, two
-    // dashes a tile and a brightness of 0.7 on average.
-    float mean = (half_width / spacing) * (0.575 * len * 2.0 / LIGHT_CONE_RAIN_TILE) * 0.7;
-    float coarse = smoothstep(0.5, 2.0, max(footprint.x / spacing, footprint.y / len));
-    return mix(across * along * brightness, mean, coarse);
-}
-
-// The rain on the quad: two layers of streaks, the second's columns 0.62 times as far apart,
-// scrolled down by `scroll` (light_cone_rain_scroll). Spacing, length and width are clamped to
+// The rain on the quad: two layers of rain_streak_layer's streaks (one to three a tile), the
+// second's columns 0.62 times as far apart, scrolled down by `scroll` (light_cone_rain_scroll). Spacing, length and width are clamped to
 // at least 1 mm and the length to 90 % of the shortest gap between streaks. `pixel` is the
 // pixel's footprint at p (`fwidth(p)` in the fragment stage).
 float light_cone_rain_streaks(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width) {
     float s = max(dp_sanitize(spacing), 1e-3);
     float l = clamp(dp_sanitize(len), 1e-3, 0.3 * LIGHT_CONE_RAIN_TILE);
     float w = max(dp_sanitize(half_width), 1e-3);
-    return light_cone_streak_layer(p, pixel, scroll, s, l, w, 51u)
-        + light_cone_streak_layer(p, pixel, scroll, 0.62 * s, l, w, 52u);
+    return rain_streak_layer(p, pixel, scroll, LIGHT_CONE_RAIN_TILE, s, l, w, 1.0, 51u)
+        + rain_streak_layer(p, pixel, scroll, LIGHT_CONE_RAIN_TILE, 0.62 * s, l, w, 1.0, 52u);
 }
 
 // Light added by the transparent pass (blend = "additive": colour times alpha, and alpha added

@@ -16,7 +16,7 @@
 //          rain_drop_drag, rain_terminal_velocity,
 //          rain_pixel_size, struct RainStreak, rain_streak, rain_streak_shape,
 //          rain_streak_fresnel, rain_volume_fade, rain_scatter_phase, rain_light_spread,
-//          rain_lights, rain_lightning_opacity, rain_refracted, rain_milk.
+//          rain_lights, rain_lightning_opacity, rain_refracted, rain_streak_layer, rain_milk.
 // units:   metres, seconds, m/s; k in 1/s; radiance linear HDR in the lightmaps' units (the
 //          lights' colour times intensity); pixels of the frame's viewport.
 // range:   the box is never empty: its floor is the higher of the ground and the camera's
@@ -300,6 +300,35 @@ vec3 rain_refracted(sampler2D behind, vec2 frag_coord, float across, float stren
     uv.x += x * abs(x) * max(strength, 0.0) * frame.viewport.y * frame.viewport.z;
     vec3 stored = texture(behind, clamp(uv, vec2(0.0), vec2(1.0))).rgb;
     return dp_sanitize(stored / max(frame.hdr.x, 1e-6));
+}
+
+// One layer of falling streaks at p = (metres across, metres along the fall), the pattern the
+// light cones' rain and the misty halos scroll: a column every `spacing` metres with one
+// streak at a jittered place in it, `min_dashes` to `min_dashes` + 2 streaks per `tile` metres
+// at random heights, each `len` long with tapered ends and `half_width` metres each side of its
+// line, brightness 0.4 to 1, shifted `shift` metres along p.y. Anti-aliased as a mip-mapped
+// rain texture would be: a streak thinner than the pixel (`pixel`, its footprint at p:
+// `fwidth(p)` in the fragment stage) is widened to it and dimmed by the same ratio, and where a
+// pixel spans more than a column or a streak's length the layer fades to its mean. In [0, 1];
+// spacing, len, half_width and tile must be positive (the callers clamp them).
+float rain_streak_layer(vec2 p, vec2 pixel, float shift, float tile, float spacing, float len, float half_width,
+                        float min_dashes, uint salt) {
+    float column = floor(p.x / spacing);
+    uint id = hash_u32(uint(mod(column, 4096.0)) ^ hash_u32(salt));
+    float centre = (column + 0.2 + 0.6 * random01(id)) * spacing;
+    float dashes = min_dashes + floor(2.999 * random01(hash_u32(id ^ 0x9e37u)));
+    float brightness = 0.4 + 0.6 * random01(hash_u32(id ^ 0x51edu));
+    float gap = tile / dashes;
+    float t = fract((p.y + shift) / gap + random01(hash_u32(id ^ 0x2545u))) * gap;
+    float along = smoothstep(0.0, 0.3 * len, t) * (1.0 - smoothstep(0.5 * len, len, t));
+    vec2 footprint = max(abs(pixel), vec2(1e-6));
+    float w = max(half_width, 0.75 * footprint.x);
+    float across = saturate(1.0 - abs(p.x - centre) / w) * (half_width / w);
+    // The layer's mean: a tent of area half_width per column, 0.6 len of dash per gap,
+    // min_dashes + 1 dashes a tile and a brightness of 0.7 on average.
+    float mean = (half_width / spacing) * (0.6 * len * (min_dashes + 1.0) / tile) * 0.7;
+    float coarse = smoothstep(0.5, 2.0, max(footprint.x / spacing, footprint.y / len));
+    return mix(across * along * brightness, mean, coarse);
 }
 
 // The Hollywood trick of section 3.6.1: film crews add milk so rain reads on camera. `milk`

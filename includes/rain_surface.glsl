@@ -19,7 +19,7 @@
 // outputs: struct RainSurfaceClock, rain_surface_clock, rain_surface_repeats,
 //          rain_surface_cycle, rain_surface_light, rain_surface_additive; struct RainFin,
 //          rain_fin, rain_fin_silhouette, rain_fin_tip_fade, rain_fin_plane, RAIN_HALO_TILE,
-//          rain_halo_scroll, rain_halo_layer, rain_halo_streaks; struct RainSplash, rain_splash,
+//          rain_halo_scroll, rain_halo_streaks; struct RainSplash, rain_splash,
 //          rain_splash_radius, RAIN_SPLASH_CROWN_SOFT, rain_splash_crown, rain_splash_fade,
 //          rain_splash_ring.
 // units:   metres, seconds, m/s; radiance linear HDR in the lightmaps' units; coverages and
@@ -172,39 +172,18 @@ float rain_halo_scroll(RainSurfaceClock c, float speed) {
     return rain_surface_cycle(c, tiles, 0.0).y * RAIN_HALO_TILE;
 }
 
-// One layer of streaks at p (rain_fin_plane): a column every `spacing` metres with streaks at a
-// jittered place across it, two to four a tile at random heights, each `len` long with tapered
-// ends and `half_width` each side of its line, brightness 0.4 to 1. Anti-aliased as a
-// mip-mapped texture would be (see the range above).
-float rain_halo_layer(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width, uint salt) {
-    float column = floor(p.x / spacing);
-    uint id = hash_u32(uint(int(column)) ^ hash_u32(salt));
-    float centre = (column + 0.2 + 0.6 * random01(id)) * spacing;
-    float dashes = 2.0 + floor(2.999 * random01(hash_u32(id ^ 0x9e37u)));
-    float brightness = 0.4 + 0.6 * random01(hash_u32(id ^ 0x51edu));
-    float gap = RAIN_HALO_TILE / dashes;
-    float t = fract((p.y - scroll) / gap + random01(hash_u32(id ^ 0x2545u))) * gap;
-    float along = smoothstep(0.0, 0.3 * len, t) * (1.0 - smoothstep(0.5 * len, len, t));
-    vec2 footprint = max(abs(pixel), vec2(1e-6));
-    float w = max(half_width, 0.75 * footprint.x);
-    float across = saturate(1.0 - abs(p.x - centre) / w) * (half_width / w);
-    // The layer's mean: a tent of area half_width per column, 0.6 len of dash per gap, three
-    // dashes a tile and a brightness of 0.7 on average.
-    float mean = (half_width / spacing) * (0.6 * len * 3.0 / RAIN_HALO_TILE) * 0.7;
-    float coarse = smoothstep(0.5, 2.0, max(footprint.x / spacing, footprint.y / len));
-    return mix(across * along * brightness, mean, coarse);
-}
-
-// The halo's streaks: two layers, the second's columns 0.62 times as far apart, scrolled down by
-// `scroll` (rain_halo_scroll), at most 1. Spacing, length and width are clamped to at least
+// The halo's streaks: two layers of rain_streak_layer's streaks (two to four a tile), the
+// second's columns 0.62 times as far apart, scrolled down by `scroll` (rain_halo_scroll), at
+// most 1. Spacing, length and width are clamped to at least
 // 1 mm and the length to 90 % of the shortest gap between streaks. `pixel` is the pixel's
 // footprint at p (`fwidth(p)` in the fragment stage).
 float rain_halo_streaks(vec2 p, vec2 pixel, float scroll, float spacing, float len, float half_width) {
     float s = max(dp_sanitize(spacing), 1e-3);
     float l = clamp(dp_sanitize(len), 1e-3, 0.9 * RAIN_HALO_TILE / 4.0);
     float w = max(dp_sanitize(half_width), 1e-3);
-    return saturate(rain_halo_layer(p, pixel, scroll, s, l, w, 61u)
-        + rain_halo_layer(p, pixel, scroll, 0.62 * s, l, w, 62u));
+    // p.y runs along the fall, so the pattern falls as it shifts back along it.
+    return saturate(rain_streak_layer(p, pixel, -scroll, RAIN_HALO_TILE, s, l, w, 2.0, 61u)
+        + rain_streak_layer(p, pixel, -scroll, RAIN_HALO_TILE, 0.62 * s, l, w, 2.0, 62u));
 }
 
 // ---- Splatter shells ------------------------------------------------------------------------

@@ -5,7 +5,7 @@
 // include screen 4fd1d849 (2 of 2 functions)
 // include particles bfdfc2cb (0 of 4 functions)
 // include lightning 0ef3d890 (1 of 4 functions)
-// include rain b13fe047 (4 of 18 functions)
+// include rain 87870f15 (4 of 19 functions)
 // include composite_rain 47008692 (13 of 13 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require

@@ -4,8 +4,8 @@
 // include particles bfdfc2cb (0 of 4 functions)
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (1 of 4 functions)
-// include rain b13fe047 (4 of 18 functions)
-// include rain_surface 82e2a64c (10 of 17 functions)
+// include rain 87870f15 (4 of 19 functions)
+// include rain_surface b7ec5f20 (10 of 16 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

@@ -4,7 +4,7 @@
 // include particles bfdfc2cb (0 of 4 functions)
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (0 of 4 functions)
-// include rain b13fe047 (3 of 18 functions)
+// include rain 87870f15 (3 of 19 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

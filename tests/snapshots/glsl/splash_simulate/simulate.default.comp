@@ -4,7 +4,7 @@
 // include particles bfdfc2cb (1 of 4 functions)
 // include fresnel 88d861a2 (0 of 3 functions)
 // include lightning 0ef3d890 (0 of 4 functions)
-// include rain b13fe047 (1 of 18 functions)
+// include rain 87870f15 (1 of 19 functions)
 // include splash 2bbe4322 (4 of 6 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
