@@ -264,6 +264,28 @@ impl MeshBuilder {
 }
 
 impl Mesh {
+    /// A mesh with nothing in it yet and no lightmap, for generators that fill the arrays
+    /// themselves.
+    pub fn empty(name: &str) -> Self {
+        Self {
+            name: name.to_string(),
+            positions: Vec::new(),
+            normals: Vec::new(),
+            uvs: Vec::new(),
+            triangles: Vec::new(),
+            lightmap_size: 0,
+            metres_per_uv: 1.0,
+        }
+    }
+
+    /// The OBJ text with its first line replaced by `header` (for meshes with no lightmap,
+    /// whose channels hold what the header says).
+    pub fn to_obj_with_header(&self, header: &str) -> String {
+        let text = self.to_obj();
+        let body = text.split_once('\n').map_or("", |(_, rest)| rest);
+        format!("# downpour generated mesh `{}`: {header}\n{body}", self.name)
+    }
+
     /// The mesh as OBJ text: a header of `#` lines (`lightmap_size`, `metres_per_uv`), then
     /// `v`, `vt`, `vn` with one entry each per vertex, and `f a/a/a b/b/b c/c/c` faces,
     /// counter-clockwise seen from the side the normal points to.

@@ -60,7 +60,7 @@ impl ConeShape {
 /// The open side of the cone, [`CONE_SEGMENTS`] × [`CONE_RINGS`] quads.
 pub fn light_cone(shape: ConeShape) -> Mesh {
     let alpha = shape.half_angle.to_radians();
-    let mut mesh = empty("light_cone");
+    let mut mesh = Mesh::empty("light_cone");
     for j in 0..=CONE_RINGS {
         let v = j as f32 / CONE_RINGS as f32;
         let r = shape.radius(v);
@@ -78,7 +78,7 @@ pub fn light_cone(shape: ConeShape) -> Mesh {
 
 /// The rain quad: the cone's width at each height in the x–y plane, facing +z.
 pub fn light_cone_rain(shape: ConeShape) -> Mesh {
-    let mut mesh = empty("light_cone_rain");
+    let mut mesh = Mesh::empty("light_cone_rain");
     for j in 0..=RAIN_QUAD_ROWS {
         let v = j as f32 / RAIN_QUAD_ROWS as f32;
         let r = shape.radius(v);
@@ -91,18 +91,6 @@ pub fn light_cone_rain(shape: ConeShape) -> Mesh {
     }
     grid_triangles(&mut mesh, 1, RAIN_QUAD_ROWS, true);
     mesh
-}
-
-fn empty(name: &str) -> Mesh {
-    Mesh {
-        name: name.to_string(),
-        positions: Vec::new(),
-        normals: Vec::new(),
-        uvs: Vec::new(),
-        triangles: Vec::new(),
-        lightmap_size: 0,
-        metres_per_uv: 1.0,
-    }
 }
 
 /// Two triangles per cell of a grid of `nu + 1` vertices a row, rows down v. The triangles face
@@ -128,12 +116,7 @@ fn grid_triangles(mesh: &mut Mesh, nu: u32, nv: u32, flip: bool) {
 
 /// The mesh as OBJ text, its first line saying what its `vt` holds (no lightmap).
 pub fn to_obj(mesh: &Mesh) -> String {
-    let text = mesh.to_obj();
-    let body = text.split_once('\n').map_or("", |(_, rest)| rest);
-    format!(
-        "# downpour generated mesh `{}`: vt is (u around the axis, v down from the lamp's head), no lightmap\n{body}",
-        mesh.name
-    )
+    mesh.to_obj_with_header("vt is (u around the axis, v down from the lamp's head), no lightmap")
 }
 
 /// Both meshes at the default shape, with their paths relative to the `scenes/` folder.

@@ -95,7 +95,7 @@ pub fn fins(mesh: &Mesh, name: &str, options: FinOptions) -> Mesh {
         }
     }
     let min_cos = options.min_crease_degrees.to_radians().cos();
-    let mut out = empty(name);
+    let mut out = Mesh::empty(name);
     for faces in edges.values() {
         let [(fa, i0, i1), (fb, _, _)] = faces[..] else { continue };
         let (Some(na), Some(nb)) = (face_normals[fa], face_normals[fb]) else { continue };
@@ -148,7 +148,7 @@ pub fn shells(mesh: &Mesh, name: &str, options: ShellOptions) -> Mesh {
             (used.len() - 1) as u32
         });
     }
-    let mut out = empty(name);
+    let mut out = Mesh::empty(name);
     for k in 0..options.count {
         let offset = options.first + k as f32 * options.spacing;
         let fraction = k as f32 / (options.count - 1) as f32;
@@ -177,29 +177,15 @@ fn weld(positions: &[Vec3]) -> Vec<u32> {
         .collect()
 }
 
-fn empty(name: &str) -> Mesh {
-    Mesh {
-        name: name.to_string(),
-        positions: Vec::new(),
-        normals: Vec::new(),
-        uvs: Vec::new(),
-        triangles: Vec::new(),
-        lightmap_size: 0,
-        metres_per_uv: 1.0,
-    }
-}
-
 /// The mesh as OBJ text, its first line saying what its channels hold (no lightmap).
 pub fn to_obj(mesh: &Mesh, kind: Kind) -> String {
-    let text = mesh.to_obj();
-    let body = text.split_once('\n').map_or("", |(_, rest)| rest);
     let what = match kind {
         Kind::Fins => "rain halo fins: vn the fin's direction, vt (metres along the edge, side + crease / pi)",
         Kind::Shells => {
             "rain splatter shells: vn the surface normal, vt (shell / (count - 1), metres above the surface)"
         }
     };
-    format!("# downpour generated mesh `{}`: {what}, no lightmap\n{body}", mesh.name)
+    mesh.to_obj_with_header(&format!("{what}, no lightmap"))
 }
 
 /// Which of the two meshes a file holds.
