@@ -523,7 +523,7 @@ mod tests {
 
     fn graph() -> (Vec<PassDecl>, Vec<TargetId>) {
         let t: Vec<TargetId> = (0..5).map(TargetId).collect();
-        // 0 shadow, 1 hdr, 2 glow a, 3 glow b, 4 ldr
+        // 0 depth, 1 hdr, 2 blur a, 3 blur b, 4 ldr
         let passes = vec![
             PassDecl::new("unused").color(t[3], Some([0.0; 4])),
             PassDecl::new("resolve").sample(t[1]).sample(t[2]).color(t[4], Some([0.0; 4])),
@@ -553,8 +553,8 @@ mod tests {
     #[test]
     fn a_pass_whose_result_is_overwritten_before_it_is_read_is_culled() {
         let (passes, t) = graph();
-        // blur1's output (glow b) is never read before the frame ends: only glow a feeds the
-        // tone map, and the resolve pass is declared before the blur chain runs.
+        // blur1's output (blur b) is never read before the frame ends: only blur a feeds the
+        // last pass, and the resolve pass is declared before the blur chain runs.
         let plan = plan(&passes, 5, &[(t[4], Access::TransferRead)]).unwrap();
         let names: Vec<&str> = plan.order.iter().map(|p| passes[p.0].name.as_str()).collect();
         assert_eq!(names, ["resolve"]);

@@ -23,7 +23,8 @@ use crate::vulkan::{
     VertexBufferLayout,
 };
 
-/// The HDR scene target: 10-10-10-2 with glow in alpha (chapter section 3.3.1).
+/// The HDR scene target: 10-10-10-2, its 2-bit alpha for the materials to use (chapter section
+/// 3.3.1).
 pub const HDR_FORMAT: vk::Format = vk::Format::A2B10G10R10_UNORM_PACK32;
 /// The depth buffer of the main, reflection and transparent passes.
 pub const SCENE_DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;

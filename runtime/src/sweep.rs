@@ -53,9 +53,9 @@ const BATCH: usize = 16;
 /// Size of the zeroed storage buffers and of the zeros bound to unknown uniform blocks (the
 /// smallest `maxUniformBufferRange` Vulkan guarantees).
 const BUFFER_BYTES: u64 = 16 << 10;
-/// `dispatch.args` of every compute dispatch: small positive values that keep the ripple
-/// kernels inside their stable region (dt 0.5 s at k = 1 is r = 0.5 < 1/√2) and give the other
-/// kernels a non-degenerate wavelength, decay and slope scale.
+/// `dispatch.args` of every compute dispatch: small positive values that keep an explicit
+/// wave-equation step inside its stable region (dt 0.5 s at k = 1 is r = 0.5 < 1/√2) and give
+/// other kernels a non-degenerate wavelength, decay and slope scale.
 const DISPATCH_ARGS: [f32; 4] = [0.5, 1.0, 0.5, 0.0];
 
 /// What went wrong with one permutation.
@@ -682,7 +682,7 @@ impl<'p> Run<'p> {
 }
 
 /// The compute push constants (`dispatch`: `uvec4 size; vec4 args;`): the sweep's grid, one
-/// item (one raindrop, say) in a row of [`SWEEP_SIZE`], and [`DISPATCH_ARGS`].
+/// item (one particle, say) in a row of [`SWEEP_SIZE`], and [`DISPATCH_ARGS`].
 fn dispatch_constants(reflection: &Reflection) -> Vec<u8> {
     let Some(push) = &reflection.push_constants else { return Vec::new() };
     let size = [SWEEP_SIZE, SWEEP_SIZE, 1, SWEEP_SIZE];

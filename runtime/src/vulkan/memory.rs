@@ -23,7 +23,7 @@ use super::error::{Result, RuntimeError};
 /// What a piece of device memory is for, in the terms of the chapter's memory budget.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MemoryCategory {
-    /// Images rendered into: HDR, reflection, glow, shadow map, depth.
+    /// Images rendered into: colour, depth and storage targets of the frame graph.
     RenderTarget,
     /// Images sampled but not rendered into: albedo, lightmaps, normal maps.
     Texture,

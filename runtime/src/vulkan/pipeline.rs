@@ -24,7 +24,7 @@ pub enum BlendMode {
     Replace,
     /// `src * a + dst * (1 - a)`: transparent surfaces.
     Alpha,
-    /// `src * a + dst`: rain streaks, splashes, glow accumulation.
+    /// `src * a + dst`: light added over what is there, in any order.
     Additive,
 }
 
