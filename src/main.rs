@@ -113,8 +113,8 @@ enum Command {
         pack: Option<PathBuf>,
         #[command(flatten)]
         library: LibraryArgs,
-        /// Frames to render (default: the scene's).
-        #[arg(long)]
+        /// Frames to render, at least one (default: the scene's).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
         frames: Option<u32>,
         /// Output size WIDTHxHEIGHT (default: the scene's resolution).
         #[arg(long)]
@@ -185,7 +185,15 @@ impl From<Diagnostics> for Failure {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A command line that does not parse is the user's mistake: exit 1, as for any bad input
+    // (clap's own default is 2, the code for internal errors); help and version exit 0.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(1) } else { ExitCode::SUCCESS };
+        }
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::User(d)) => {

@@ -268,3 +268,23 @@ fn without_a_library_render_checks_against_the_pack_and_says_so() {
         ],
     );
 }
+
+/// A command line that does not parse is the user's mistake, like any bad input: exit 1 with
+/// clap's message naming what is wrong, nothing written; zero frames is such a mistake.
+#[test]
+fn usage_errors_exit_1_and_zero_frames_is_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out_arg = out.to_string_lossy().into_owned();
+    let zero = render(&["scenes/rain/scene.toml", "--frames", "0", "--out", &out_arg], &[]);
+    let stderr = String::from_utf8_lossy(&zero.stderr);
+    assert_eq!(zero.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("invalid value '0' for '--frames <FRAMES>'"), "{stderr}");
+    assert!(!out.exists(), "nothing is written");
+    let unknown = Command::new(bin()).arg("frobnicate").output().unwrap();
+    let stderr = String::from_utf8_lossy(&unknown.stderr);
+    assert_eq!(unknown.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("unrecognized subcommand 'frobnicate'"), "{stderr}");
+    let help = Command::new(bin()).arg("--help").output().unwrap();
+    assert_eq!(help.status.code(), Some(0));
+}
