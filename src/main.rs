@@ -185,6 +185,13 @@ impl From<Diagnostics> for Failure {
 }
 
 fn main() -> ExitCode {
+    // Output piped into a reader that stops early (`downpour inspect PACK | head -1`) ends the
+    // process quietly by SIGPIPE, as for any command-line tool, instead of a panic in `println!`.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // A command line that does not parse is the user's mistake: exit 1, as for any bad input
     // (clap's own default is 2, the code for internal errors); help and version exit 0.
     let cli = match Cli::try_parse() {

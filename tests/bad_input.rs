@@ -184,3 +184,28 @@ fn damaged_packs_are_refused_with_what_is_wrong() {
     assert_eq!(code, Some(1));
     assert!(stderr.contains("cannot read pack"), "{stderr}");
 }
+
+/// A reader that stops early (`downpour inspect PACK | head -1`) ends `inspect` by SIGPIPE, as
+/// any command-line tool, and never in a panic: the pipe is closed before the pack is read.
+#[cfg(unix)]
+#[test]
+fn a_closed_output_pipe_ends_inspect_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_small_pack(dir.path());
+    for _ in 0..3 {
+        let mut child = Command::new(bin())
+            .arg("inspect")
+            .arg(&pack)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        let status = output.status;
+        assert!(status.success() || status.signal() == Some(13), "inspect ended with {status:?}: {stderr}");
+    }
+}
