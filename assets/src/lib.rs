@@ -42,3 +42,13 @@ pub mod rain_halo;
 pub mod rainfall;
 pub mod splash;
 pub mod toyshop;
+
+/// Writes a generated file at `path`, creating its folder: the one way every generator here
+/// writes what a test regenerates byte for byte.
+pub fn write_generated(path: std::path::PathBuf, contents: impl AsRef<[u8]>) -> std::io::Result<std::path::PathBuf> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&path, contents)?;
+    Ok(path)
+}

@@ -131,12 +131,7 @@ pub fn all_meshes() -> Vec<(String, Mesh)> {
 pub fn write_all(scenes: &Path) -> io::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     for (rel, mesh) in all_meshes() {
-        let path = scenes.join(rel);
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)?;
-        }
-        std::fs::write(&path, to_obj(&mesh))?;
-        written.push(path);
+        written.push(crate::write_generated(scenes.join(rel), to_obj(&mesh))?);
     }
     Ok(written)
 }

@@ -122,10 +122,5 @@ pub fn road_puddles_png() -> io::Result<Vec<u8>> {
 
 /// Writes `toyshop/textures/road_puddles.png` under `scenes`.
 pub fn write_road_puddles(scenes: &Path) -> io::Result<std::path::PathBuf> {
-    let path = scenes.join("toyshop/textures/road_puddles.png");
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&path, road_puddles_png()?)?;
-    Ok(path)
+    crate::write_generated(scenes.join("toyshop/textures/road_puddles.png"), road_puddles_png()?)
 }

@@ -215,12 +215,7 @@ pub fn all_meshes() -> Vec<(String, Kind, Mesh)> {
 pub fn write_all(root: &Path) -> io::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     for (rel, kind, mesh) in all_meshes() {
-        let path = root.join(rel);
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)?;
-        }
-        std::fs::write(&path, to_obj(&mesh, kind))?;
-        written.push(path);
+        written.push(crate::write_generated(root.join(rel), to_obj(&mesh, kind))?);
     }
     Ok(written)
 }

@@ -210,10 +210,5 @@ pub fn rainfall_png() -> io::Result<Vec<u8>> {
 /// Writes `rain/rainfall.png` under `materials`, where the composite rain material's default
 /// names it.
 pub fn write_rainfall(materials: &Path) -> io::Result<PathBuf> {
-    let path = materials.join("rain/rainfall.png");
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&path, rainfall_png()?)?;
-    Ok(path)
+    crate::write_generated(materials.join("rain/rainfall.png"), rainfall_png()?)
 }

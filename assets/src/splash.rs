@@ -225,10 +225,5 @@ pub fn flipbook_png() -> io::Result<Vec<u8>> {
 
 /// Writes `rain/splash_flipbook.png` under `materials`.
 pub fn write_flipbook(materials: &Path) -> io::Result<PathBuf> {
-    let path = materials.join("rain/splash_flipbook.png");
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&path, flipbook_png()?)?;
-    Ok(path)
+    crate::write_generated(materials.join("rain/splash_flipbook.png"), flipbook_png()?)
 }

@@ -29,12 +29,7 @@ pub fn all_meshes() -> Vec<(String, Mesh)> {
 pub fn write_all(scenes: &Path) -> io::Result<Vec<PathBuf>> {
     let mut written = Vec::new();
     for (rel, mesh) in all_meshes() {
-        let path = scenes.join(rel);
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)?;
-        }
-        std::fs::write(&path, mesh.to_obj())?;
-        written.push(path);
+        written.push(crate::write_generated(scenes.join(rel), mesh.to_obj())?);
     }
     Ok(written)
 }
