@@ -1,0 +1,84 @@
+//! The examples the rain chapters of the book show (`rain.md`, `lights.md`, `rain_halos.md`)
+//! are what the tool takes: a block of scene effects is appended to the rain scene's objects and
+//! resolved against the library; a block of objects is an excerpt of the ToyShop scene, line for
+//! line; a block of an effect file's tables is an excerpt of that effect file. Blocks that
+//! include a whole file (`{{#include …}}`) show the file itself. A block of any other kind fails
+//! the test, so no example goes unchecked.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::repo;
+use downpour_dsl::build::{self, LibraryPaths};
+use downpour_dsl::scene_parse::parse_scene;
+use downpour_dsl::SourceFile;
+
+/// The ```toml blocks of a book page.
+fn toml_blocks(page: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(repo().join("book/src").join(page)).expect("book page");
+    let mut blocks = Vec::new();
+    let mut current: Option<Vec<&str>> = None;
+    for line in text.lines() {
+        match (&mut current, line.trim_start()) {
+            (None, l) if l.starts_with("```toml") => current = Some(Vec::new()),
+            (Some(lines), l) if l.starts_with("```") => {
+                blocks.push(lines.join("\n"));
+                current = None;
+            }
+            (Some(lines), _) => lines.push(line),
+            (None, _) => {}
+        }
+    }
+    blocks
+}
+
+/// A line without its trailing `#` comment and surrounding space (no example puts `#` in a string).
+fn code(line: &str) -> &str {
+    line.split('#').next().unwrap_or("").trim()
+}
+
+/// Every line of code in `block` stands, as code, in the file at `path`.
+fn assert_excerpt(page: &str, block: &str, path: &str) {
+    let file = std::fs::read_to_string(repo().join(path)).expect("excerpted file");
+    let lines: Vec<&str> = file.lines().map(code).collect();
+    for line in block.lines().map(code).filter(|l| !l.is_empty()) {
+        assert!(lines.contains(&line), "{page}: `{line}` is not in {path}");
+    }
+}
+
+/// The rain scene's objects with `effects` as its effects, resolved against the library.
+fn assert_resolves(page: &str, effects: &str) {
+    let path = repo().join("scenes/rain/scene.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let objects = text.split("\n[effects.").next().unwrap();
+    let file = Arc::new(SourceFile::new("scenes/rain/scene.toml", path.clone(), format!("{objects}\n{effects}\n")));
+    let scene = parse_scene(file, path.parent().unwrap().to_path_buf())
+        .unwrap_or_else(|d| panic!("{page}: the example's effects do not parse:\n{d}\n{effects}"));
+    let library = build::load_library(&LibraryPaths::in_repository(&repo())).unwrap_or_else(|d| panic!("{d}"));
+    downpour_dsl::reach::resolve_frame(&scene, &library)
+        .unwrap_or_else(|d| panic!("{page}: the example's effects do not resolve:\n{d}\n{effects}"));
+}
+
+#[test]
+fn the_rain_chapters_examples_are_what_the_tool_takes() {
+    let mut checked = 0;
+    for page in ["rain.md", "lights.md", "rain_halos.md"] {
+        for block in toml_blocks(page) {
+            if block.trim_start().starts_with("{{#include") {
+                continue;
+            }
+            if block.contains("[effects.") {
+                assert_resolves(page, &block);
+            } else if block.contains("[[objects]]") {
+                assert_excerpt(page, &block, "scenes/toyshop/scene.toml");
+            } else if block.contains("[buffers.") || block.contains("[targets.") || block.contains("[[passes]]") {
+                assert_excerpt(page, &block, "materials/rain/rain.effect.toml");
+            } else {
+                panic!("{page}: a TOML example no test checks:\n{block}");
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "only {checked} examples found");
+}
