@@ -249,6 +249,28 @@ pub enum Count {
     Fixed(u64),
     /// An `int` parameter of the effect.
     Param(String),
+    /// The product of numbers and `int` parameters: a lattice of `[columns, rows]` cells.
+    Product(Vec<Count>),
+}
+
+impl Count {
+    /// The elements with `value` giving an `int` parameter's value (0 when it has none).
+    pub fn with(&self, value: &impl Fn(&str) -> Option<f64>) -> u64 {
+        match self {
+            Count::Fixed(n) => *n,
+            Count::Param(p) => value(p).map_or(0, |v| v.max(0.0) as u64),
+            Count::Product(factors) => factors.iter().fold(1u64, |n, f| n.saturating_mul(f.with(value))),
+        }
+    }
+
+    /// The parameters it names.
+    pub fn params(&self) -> Vec<&str> {
+        match self {
+            Count::Fixed(_) => Vec::new(),
+            Count::Param(p) => vec![p.as_str()],
+            Count::Product(factors) => factors.iter().flat_map(Count::params).collect(),
+        }
+    }
 }
 
 /// A storage buffer an effect owns.
@@ -270,16 +292,9 @@ pub struct BufferDecl {
 impl BufferDecl {
     /// The number of elements with the effect's parameter `values`.
     pub fn elements(&self, effect: &Effect, values: &[Vec<f64>]) -> u64 {
-        match &self.count {
-            Count::Fixed(n) => *n,
-            Count::Param(p) => effect
-                .params
-                .iter()
-                .position(|x| x.name == *p)
-                .and_then(|i| values.get(i))
-                .and_then(|v| v.first())
-                .map_or(0, |v| v.max(0.0) as u64),
-        }
+        self.count.with(&|p: &str| {
+            effect.params.iter().position(|x| x.name == p).and_then(|i| values.get(i)).and_then(|v| v.first().copied())
+        })
     }
 }
 

@@ -35,7 +35,7 @@ type Value<'i> = Spanned<DeValue<'i>>;
 pub const EFFECT_SUFFIX: &str = ".effect.toml";
 
 /// The material passes a `scene` pass can draw.
-pub const SCENE_MATERIAL_PASSES: [&str; 4] = ["main", "depth", "transparent", "reflection"];
+pub const SCENE_MATERIAL_PASSES: [&str; 5] = ["main", "depth", "transparent", "reflection", "refraction"];
 
 const PASS_KEYS: [&str; 20] = [
     "name",
@@ -121,7 +121,7 @@ pub fn parse_effect(file: Arc<SourceFile>) -> Result<Effect, Diagnostics> {
         }
     }
     for b in &effect.buffers {
-        if let Count::Param(p) = &b.count {
+        for p in b.count.params() {
             cx.check_param_type(&effect, p, &[EffectParamType::Int], b.span.clone(), "a buffer's `count`");
         }
     }
@@ -568,15 +568,25 @@ impl Cx {
                     element_span = value.span();
                 }
                 "count" => {
-                    count = match value.get_ref() {
+                    let one = |v: &Value| match v.get_ref() {
                         DeValue::String(s) => Some(Count::Param(s.to_string())),
-                        _ => match integer_of(value) {
+                        _ => match integer_of(v) {
                             Some(n) if n >= 1 => Some(Count::Fixed(n as u64)),
-                            _ => {
-                                self.wrong_type(value, &field, "a positive integer or an int parameter's name");
-                                None
-                            }
+                            _ => None,
                         },
+                    };
+                    count = match value.get_ref() {
+                        DeValue::Array(items) if !items.is_empty() => {
+                            items.iter().map(one).collect::<Option<Vec<_>>>().map(Count::Product)
+                        }
+                        _ => one(value),
+                    };
+                    if count.is_none() {
+                        self.wrong_type(
+                            value,
+                            &field,
+                            "a positive integer, an int parameter's name, or an array of them (their product)",
+                        );
                     }
                 }
                 "persistent" => persistent = self.boolean(value, &field).unwrap_or(false),

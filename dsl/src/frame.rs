@@ -40,9 +40,9 @@ pub struct MaterialInfo {
 }
 
 /// The one rule for which scene passes an object draws in: its material takes part in the
-/// material pass; an object's colour is drawn once, in `transparent` when the material is
-/// blended and has that pass (or has no `main`), in `main` otherwise; from the shadow light
-/// only objects that cast shadows draw. `dsl` reachability and the runtime both call this.
+/// material pass; an object's colour is drawn once, in `refraction` when the material has that
+/// pass, else in `transparent` when the material is blended and has that pass (or has no
+/// `main`), in `main` otherwise; from the shadow light only objects that cast shadows draw. `dsl` reachability and the runtime both call this.
 pub fn object_draws_in(material: &MaterialInfo, casts_shadow: bool, material_pass: &str, view: View) -> bool {
     let has = |p: &str| material.passes.iter().any(|x| x == p);
     if !has(material_pass) {
@@ -52,8 +52,8 @@ pub fn object_draws_in(material: &MaterialInfo, casts_shadow: bool, material_pas
         return false;
     }
     match material_pass {
-        "main" => !(has("transparent") && material.blended),
-        "transparent" => material.blended || !has("main"),
+        "main" => !(has("refraction") || has("transparent") && material.blended),
+        "transparent" => !has("refraction") && (material.blended || !has("main")),
         _ => true,
     }
 }
@@ -543,14 +543,13 @@ pub fn resolve(
             ResourceDecl::Target(t) => (t.bytes(scene.resolution), 0),
             ResourceDecl::Buffer(b) => {
                 let e = &effects[d.effect];
-                let mut n = b.elements(&e.effect, &e.values);
-                if let Count::Param(p) = &b.count {
-                    if let Some(i) = e.effect.params.iter().position(|x| x.name == *p) {
-                        for (_, v) in &e.keys[i] {
-                            n = n.max(v.first().map_or(0, |x| x.max(0.0) as u64));
-                        }
-                    }
-                }
+                // Each parameter at its largest over the keyframes.
+                let largest = |p: &str| {
+                    let i = e.effect.params.iter().position(|x| x.name == p)?;
+                    let now = e.values.get(i).and_then(|v| v.first().copied());
+                    e.keys[i].iter().filter_map(|(_, v)| v.first().copied()).chain(now).reduce(f64::max)
+                };
+                let n = b.count.with(&largest);
                 (n.saturating_mul(b.stride), n)
             }
         }

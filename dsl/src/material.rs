@@ -43,7 +43,7 @@ impl Domain {
     /// The passes a material of this domain may take part in.
     pub fn allowed_passes(self) -> &'static [Pass] {
         match self {
-            Domain::Surface => &[Pass::Main, Pass::Depth, Pass::Reflection, Pass::Transparent],
+            Domain::Surface => &[Pass::Main, Pass::Depth, Pass::Reflection, Pass::Transparent, Pass::Refraction],
             Domain::Particle => &[Pass::Transparent, Pass::Reflection],
             Domain::Fullscreen => &[Pass::Post],
             Domain::Compute => &[Pass::Simulate],
@@ -74,11 +74,14 @@ pub enum Pass {
     Post,
     /// A compute simulation step.
     Simulate,
+    /// Surfaces that show the scene behind them bent (glass, water on glass): drawn over a
+    /// copy of the lit scene, which they sample, replacing the colour and glow under them.
+    Refraction,
 }
 
 impl Pass {
-    pub const ALL: [Pass; 6] =
-        [Pass::Main, Pass::Depth, Pass::Reflection, Pass::Transparent, Pass::Post, Pass::Simulate];
+    pub const ALL: [Pass; 7] =
+        [Pass::Main, Pass::Depth, Pass::Reflection, Pass::Transparent, Pass::Post, Pass::Simulate, Pass::Refraction];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -86,6 +89,7 @@ impl Pass {
             Pass::Depth => "depth",
             Pass::Reflection => "reflection",
             Pass::Transparent => "transparent",
+            Pass::Refraction => "refraction",
             Pass::Post => "post",
             Pass::Simulate => "simulate",
         }

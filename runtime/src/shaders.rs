@@ -76,6 +76,11 @@ impl PassTargets {
                 blend: if blend == BlendMode::Replace { BlendMode::Alpha } else { blend },
                 depth: depth_test(SCENE_DEPTH_FORMAT, false),
             },
+            // Over a copy of the lit scene it samples: colour and glow replaced (or blended as
+            // the material asks), depth-tested against the scene without writing depth.
+            "refraction" => {
+                Self::Graphics { color: Some(HDR_FORMAT), blend, depth: depth_test(SCENE_DEPTH_FORMAT, false) }
+            }
             "post" => Self::Graphics { color: Some(HDR_FORMAT), blend, depth: None },
             "simulate" => Self::Compute,
             other => {

@@ -97,9 +97,10 @@ pub struct Dispatch {
 
 impl Dispatch {
     /// The `dispatch` push constants of a compute pass: `size` = (threads x, threads y, frame
-    /// index, 0), `args` = the effect's, or (seconds, frame dt, 0, 0).
-    pub fn constants(&self, frame_index: u32, time: f32, dt: f32) -> Vec<u8> {
-        let size = [self.threads[0], self.threads[1], frame_index, 0];
+    /// index, round: the index of the round of a `loop` this dispatch is in, 0 outside one),
+    /// `args` = the effect's, or (seconds, frame dt, 0, 0).
+    pub fn constants(&self, frame_index: u32, round: u32, time: f32, dt: f32) -> Vec<u8> {
+        let size = [self.threads[0], self.threads[1], frame_index, round];
         let mut bytes: Vec<u8> = size.iter().flat_map(|v| v.to_le_bytes()).collect();
         bytes.extend(self.args.unwrap_or([time, dt, 0.0, 0.0]).iter().flat_map(|v| v.to_le_bytes()));
         bytes.resize(self.push_bytes as usize, 0);
@@ -185,6 +186,8 @@ pub struct Recording<'r> {
     pub clock: Clock,
     /// The cube face being rendered (0 for other passes).
     pub face: u32,
+    /// The round of a simulation's `loop` being recorded (0 outside one).
+    pub round: u32,
 }
 
 /// Records a pass's work in order.
@@ -199,8 +202,9 @@ pub fn record_work<'b>(
             Work::Copy { from, to } => rec.copy_image(r.graph.require(*from)?, r.graph.require(*to)?),
             Work::Draw(draw) => record_draw(rec, r.library, draw, mesh)?,
             Work::Rounds { count, body } => {
-                for _ in 0..*count {
-                    record_work(rec, r, body, mesh)?;
+                for round in 0..*count {
+                    let r = Recording { round, ..*r };
+                    record_work(rec, &r, body, mesh)?;
                 }
             }
             Work::Dispatch(d) => record_dispatch(rec, r, d)?,
@@ -220,7 +224,7 @@ fn record_dispatch(rec: &mut CommandRecorder, r: &Recording, d: &Dispatch) -> Re
     let parity = |i: usize| r.pairs.0.get(i).map_or(0, std::cell::Cell::get);
     rec.bind_pipeline(&pipeline.pipeline);
     if d.push_bytes > 0 {
-        rec.push_constants(&pipeline.layout, &d.constants(r.clock.frame_index, r.clock.time, r.clock.dt));
+        rec.push_constants(&pipeline.layout, &d.constants(r.clock.frame_index, r.round, r.clock.time, r.clock.dt));
     }
     for _ in 0..d.repeat {
         let variant: usize = d.histories.iter().enumerate().map(|(j, &h)| usize::from(parity(h)) << j).sum();

@@ -59,6 +59,7 @@ impl Renderer<'_> {
                 pairs: &this.pairs,
                 clock: Clock { frame_index: index, time, dt: 1.0 / rate },
                 face: 0,
+                round: 0,
             };
             let mesh = |m: usize| this.meshes.get(m).map(|mesh| &mesh.buffer);
             this.graph.execute(rec, timer.as_mut(), |pass, face, rec| {
