@@ -16,6 +16,7 @@ use crate::geometry::{Chart, Mesh, MeshBuilder, Vec3};
 pub fn all_meshes() -> Vec<(String, Mesh)> {
     let mut out: Vec<(String, Mesh)> =
         toyshop_meshes().into_iter().map(|m| (format!("toyshop/meshes/{}.obj", m.name), m)).collect();
+    out.push(("glass/meshes/pane.obj".to_owned(), test_pane()));
     for scene in ["test_plane", "test_shadow", "test_lightning"] {
         out.push((format!("{scene}/meshes/plane.obj"), test_plane()));
         if scene != "test_plane" {
@@ -47,6 +48,7 @@ pub fn toyshop_meshes() -> Vec<Mesh> {
         street_lamp(),
         lamp_bulb(),
         shop_window(),
+        shop_glass(),
         telephone_pole(),
         taxi(),
         taxi_lights("taxi_headlights", 1.0),
@@ -188,6 +190,36 @@ fn shop_window() -> Mesh {
     let mut b = MeshBuilder::default();
     b.add(Chart::quad([-2.9, 0.7, 7.49], [0.0, 2.4, 0.0], [5.8, 0.0, 0.0], 1, 3));
     b.finish("shop_window")
+}
+
+/// The toy shop's window pane: glass across the recess at z = 7.06, in front of the toys and
+/// just behind the ledge's front, from the ledge's top to the recess's ceiling.
+fn shop_glass() -> Mesh {
+    pane("shop_glass", [3.0, 3.2, 7.06], [-6.0, 0.0, 0.0], [0.0, -2.58, 0.0])
+}
+
+/// The glass test scene's pane: 1.2 m by 0.9 m at z = 0, facing −z, its bottom 0.5 m up.
+pub fn test_pane() -> Mesh {
+    pane("pane", [0.6, 1.4, 0.0], [-1.2, 0.0, 0.0], [0.0, -0.9, 0.0])
+}
+
+/// A pane of glass from its top-left corner as seen from the side it faces, along `right` and
+/// `down`: two triangles whose texture coordinates run 0..1 from that corner, u right and v
+/// down (the droplet lattice's rows), with one metre per unit so that `uv0` is the same 0..1
+/// (a pane has no lightmap of its own). It faces `down × right`.
+fn pane(name: &str, top_left: Vec3, right: Vec3, down: Vec3) -> Mesh {
+    let at = |u: f32, v: f32| std::array::from_fn(|k| top_left[k] + right[k] * u + down[k] * v);
+    let n = crate::geometry::normalize(crate::geometry::cross(down, right));
+    Mesh {
+        name: name.to_owned(),
+        positions: vec![at(0.0, 0.0), at(1.0, 0.0), at(1.0, 1.0), at(0.0, 1.0)],
+        normals: vec![n; 4],
+        uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+        // Counter-clockwise seen from the side `n` points to.
+        triangles: vec![[0, 2, 1], [0, 3, 2]],
+        lightmap_size: 64,
+        metres_per_uv: 1.0,
+    }
 }
 
 /// The taxi's head lights (`side` +1, on its front at x = 2.2) or tail lights (`side` −1, on

@@ -1,6 +1,7 @@
 //! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
 //! `scenes/test_lightning`, and `scenes/rain` and the ToyShop corner `scenes/toyshop` after a
-//! warm-up of [`WARM_UP`] frames, the rain at its steady state) and a street corner built in
+//! warm-up of [`WARM_UP`] frames, the rain at its steady state, and the pane of `scenes/glass`
+//! after [`GLASS_WARM_UP`]) and a street corner built in
 //! code (fog, glow, a directional shadow, and the same corner without post-processing)
 //! rendered at 256×144 on the validating device and compared with the PNGs committed under
 //! `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning` measured
@@ -56,6 +57,9 @@ const RAIN_TOLERANCE: Tolerance = Tolerance { channel: 8, failing_fraction: 0.01
 /// Frames the rain scenes run before their golden frame (the last): the drops are simulated
 /// from the first frame and the splashes play from it, so the golden also checks their steps.
 const WARM_UP: u32 = 6;
+/// Frames of the glass scene before its golden frame: one second at 24 frames a second, the
+/// pane wet with drops that have run and merged.
+const GLASS_WARM_UP: u32 = 24;
 
 /// The FLIP error of `test` against `reference`: its mean and its 99th percentile.
 fn flip(reference: &Rgba8Image, test: &Rgba8Image) -> (f64, f64) {
@@ -189,7 +193,7 @@ fn goldens_match() {
     let pack = Arc::new(support::library_pack(dir.path()));
 
     let mut scenes: Vec<Scene> =
-        ["test_plane", "test_shadow", "test_lightning", "rain", "toyshop"].map(committed_scene).into();
+        ["test_plane", "test_shadow", "test_lightning", "rain", "glass", "toyshop"].map(committed_scene).into();
     // What the committed scenes leave out: fog, glow, a directional shadow light and a point
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
@@ -206,7 +210,12 @@ fn goldens_match() {
     let mut failures = Vec::new();
     for scene in &scenes {
         let rains = scene.effects.iter().any(|e| e.name == "rain");
-        let (count, tolerance) = if rains { (WARM_UP, RAIN_TOLERANCE) } else { (1, DEFAULT_TOLERANCE) };
+        let glass = scene.name == "glass";
+        let (count, tolerance) = match (rains, glass) {
+            (true, _) => (WARM_UP, RAIN_TOLERANCE),
+            (_, true) => (GLASS_WARM_UP, RAIN_TOLERANCE),
+            _ => (1, DEFAULT_TOLERANCE),
+        };
         let frames = render_frames(&pack, scene, count);
         let last = frames.last().expect("at least one frame");
         let result = std::panic::catch_unwind(|| check_golden(&scene.name, last, tolerance));
@@ -261,4 +270,15 @@ fn flip_fails_a_changed_rain_frame() {
     let (mean, p99) = flip(&golden("toyshop"), frames.last().unwrap());
     eprintln!("toyshop without splashes: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
     assert!(mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99, "splashes make no difference FLIP sees");
+
+    // The glass with its pane dry (no droplets effect): FLIP sees the drops.
+    let mut dry = committed_scene("glass");
+    dry.effects.retain(|e| e.name != "droplets");
+    let frames = render_frames(&pack, &dry, 1);
+    let (mean, p99) = flip(&golden("glass"), frames.last().unwrap());
+    eprintln!("glass without droplets: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
+    assert!(
+        mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99,
+        "the droplets make no difference FLIP sees"
+    );
 }

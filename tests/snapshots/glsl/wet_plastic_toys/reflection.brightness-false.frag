@@ -3,6 +3,7 @@
 // axis shadows = pcf_rotated (fixed: the axis does not apply to pass reflection)
 // axis lightning = brightness
 // axis fog = false
+// axis droplet_shadows = false (fixed: the axis does not apply to pass reflection)
 // include math fba22c36 (6 of 11 functions)
 // include hdr 942960f5 (2 of 8 functions)
 // include shadow 8398ff79 (6 of 6 functions)
@@ -12,6 +13,8 @@
 // include fog 9b3d8033 (1 of 3 functions)
 // include normal_map 7fd0fdbf (2 of 2 functions)
 // include wet 9f82b8e9 (1 of 5 functions)
+// include particles bfdfc2cb (0 of 4 functions)
+// include droplets fa69829f (3 of 11 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -22,6 +25,7 @@
 #define PASS_TRANSPARENT 3
 #define PASS_POST 4
 #define PASS_SIMULATE 5
+#define PASS_REFRACTION 6
 #define PASS PASS_REFLECTION
 #define DOMAIN_SURFACE 1
 #define STAGE_FRAGMENT 1
@@ -32,6 +36,7 @@
 #define LIGHTNING_BRIGHTNESS 1
 #define LIGHTNING LIGHTNING_BRIGHTNESS
 #define FOG 0
+#define DROPLET_SHADOWS 0
 
 layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     mat4 view;
@@ -68,9 +73,17 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float roughness; // offset 20 (float)
     float wetness; // offset 24 (float)
     float fresnel_power; // offset 28 (float)
+    vec3 pane_origin; // offset 32 (vec3)
+    vec3 pane_right; // offset 48 (vec3)
+    vec3 pane_down; // offset 64 (vec3)
+    vec3 light_dir; // offset 80 (vec3)
+    float droplet_shadow; // offset 92 (float)
+    float caustic; // offset 96 (float)
+    float caustic_threshold; // offset 100 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
+layout(set = 1, binding = 3) uniform sampler2D droplet_normals;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -148,8 +161,9 @@ layout(location = 0) out vec4 out_color;
 #include "fog.glsl"
 #include "normal_map.glsl"
 #include "wet.glsl"
+#include "droplets.glsl"
 
-#line 30 "materials/street/wet_plastic_toys.toml"
+#line 42 "materials/street/wet_plastic_toys.toml"
 SurfaceOut surface(SurfaceIn s) {
     // Plastic is not porous: water does not darken it, it only makes it glossier.
     vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
@@ -160,6 +174,11 @@ SurfaceOut surface(SurfaceIn s) {
     Lighting lit = light_dynamic(s.world_pos, n, s.view_dir, rough, gl_FragCoord.xy);
     float f = fresnel_power_term(n, s.view_dir, params.fresnel_power, 0.04, params.wetness);
     color += base * lit.diffuse + lit.specular * f;
+#endif
+#if DROPLET_SHADOWS
+    color *= droplet_shadow(droplet_normals, s.world_pos, dp_safe_normalize(params.light_dir, vec3(0.0, -1.0, 0.0)),
+                            params.pane_origin, params.pane_right, params.pane_down,
+                            params.droplet_shadow, params.caustic_threshold, params.caustic);
 #endif
     SurfaceOut o = SurfaceOut(color, 0.0, 1.0);
 #if FOG

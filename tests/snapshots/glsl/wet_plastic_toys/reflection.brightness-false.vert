@@ -3,6 +3,7 @@
 // axis shadows = pcf_rotated (fixed: the axis does not apply to pass reflection)
 // axis lightning = brightness (not referenced by this stage)
 // axis fog = false (not referenced by this stage)
+// axis droplet_shadows = false (fixed: the axis does not apply to pass reflection)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -13,6 +14,7 @@
 #define PASS_TRANSPARENT 3
 #define PASS_POST 4
 #define PASS_SIMULATE 5
+#define PASS_REFRACTION 6
 #define PASS PASS_REFLECTION
 #define DOMAIN_SURFACE 1
 #define STAGE_VERTEX 1
@@ -52,9 +54,17 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float roughness; // offset 20 (float)
     float wetness; // offset 24 (float)
     float fresnel_power; // offset 28 (float)
+    vec3 pane_origin; // offset 32 (vec3)
+    vec3 pane_right; // offset 48 (vec3)
+    vec3 pane_down; // offset 64 (vec3)
+    vec3 light_dir; // offset 80 (vec3)
+    float droplet_shadow; // offset 92 (float)
+    float caustic; // offset 96 (float)
+    float caustic_threshold; // offset 100 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
+layout(set = 1, binding = 3) uniform sampler2D droplet_normals;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
