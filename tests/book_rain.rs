@@ -1,4 +1,5 @@
-//! The examples the rain chapters of the book show (`rain.md`, `lights.md`, `rain_halos.md`)
+//! The examples the rain chapters of the book show (`rain.md`, `lights.md`, `rain_halos.md`,
+//! `glass.md`)
 //! are what the tool takes: a block of scene effects is appended to the rain scene's objects and
 //! resolved against the library; a block of objects is an excerpt of the ToyShop scene, line for
 //! line; a block of an effect file's tables is an excerpt of that effect file. Blocks that
@@ -63,7 +64,7 @@ fn assert_resolves(page: &str, effects: &str) {
 #[test]
 fn the_rain_chapters_examples_are_what_the_tool_takes() {
     let mut checked = 0;
-    for page in ["rain.md", "lights.md", "rain_halos.md"] {
+    for page in ["rain.md", "lights.md", "rain_halos.md", "glass.md"] {
         for block in toml_blocks(page) {
             if block.trim_start().starts_with("{{#include") {
                 continue;
@@ -73,7 +74,8 @@ fn the_rain_chapters_examples_are_what_the_tool_takes() {
             } else if block.contains("[[objects]]") {
                 assert_excerpt(page, &block, "scenes/toyshop/scene.toml");
             } else if block.contains("[buffers.") || block.contains("[targets.") || block.contains("[[passes]]") {
-                assert_excerpt(page, &block, "materials/rain/rain.effect.toml");
+                let effect = if page == "glass.md" { "materials/glass/droplets.effect.toml" } else { "materials/rain/rain.effect.toml" };
+                assert_excerpt(page, &block, effect);
             } else {
                 panic!("{page}: a TOML example no test checks:\n{block}");
             }
