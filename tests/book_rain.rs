@@ -74,7 +74,11 @@ fn the_rain_chapters_examples_are_what_the_tool_takes() {
             } else if block.contains("[[objects]]") {
                 assert_excerpt(page, &block, "scenes/toyshop/scene.toml");
             } else if block.contains("[buffers.") || block.contains("[targets.") || block.contains("[[passes]]") {
-                let effect = if page == "glass.md" { "materials/glass/droplets.effect.toml" } else { "materials/rain/rain.effect.toml" };
+                let effect = if page == "glass.md" {
+                    "materials/glass/droplets.effect.toml"
+                } else {
+                    "materials/rain/rain.effect.toml"
+                };
                 assert_excerpt(page, &block, effect);
             } else {
                 panic!("{page}: a TOML example no test checks:\n{block}");

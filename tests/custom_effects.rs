@@ -356,6 +356,7 @@ mesh = "../../scenes/toyshop/meshes/street_lamp.obj"
 material = "painted_metal"
 features = { shadows = "off" }
 casts_shadow = false
+reflector = true
 
 [effects.street]
 shadows = false

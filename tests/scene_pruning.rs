@@ -128,7 +128,22 @@ fn removing_an_object_removes_what_only_it_needed() {
             .map(|p| format!("{} {}", full_plan.library.materials[p.material].name, p.key))
             .collect();
         let gone: BTreeSet<String> = full_keys.difference(&less_keys).cloned().collect();
-        assert_eq!(gone, only_it, "removing `{}`", removed.name);
+        assert!(gone.is_superset(&only_it), "removing `{}`: {gone:?} lacks some of {only_it:?}", removed.name);
+        // Beyond its own: the effect passes whose only reader it was (a pass that makes what no
+        // remaining object samples is culled, and its materials with it).
+        let by_effects: BTreeSet<String> = full_plan
+            .permutations
+            .iter()
+            .filter(|p| p.reasons.iter().all(|r| r.starts_with("effect pass")))
+            .map(|p| format!("{} {}", full_plan.library.materials[p.material].name, p.key))
+            .collect();
+        for extra in gone.difference(&only_it) {
+            assert!(by_effects.contains(extra), "removing `{}` removed {extra}, which it did not need alone", removed.name);
+        }
+        if removed.name == "road" {
+            // The road is the only object with puddles: the ripple simulation goes with it.
+            assert!(gone.iter().any(|k| k.starts_with("water_ripples ")), "removing the road keeps the ripples");
+        }
         assert!(less_keys.is_subset(&full_keys));
     }
 }

@@ -90,6 +90,7 @@ impl Library {
             passes: m.passes.iter().map(|p| p.name().to_owned()).collect(),
             blended: m.blend != crate::material::Blend::Opaque,
             axes: m.axes.iter().map(|a| (a.name.clone(), a.values.iter().map(|v| v.as_text()).collect())).collect(),
+            textures: m.texture_params(),
         })
     }
 }
@@ -507,6 +508,7 @@ pub fn assemble(plan: &Plan, compiled: &Compiled) -> Pack {
             domain: m.domain.name().into(),
             blend: format!("{:?}", m.blend).to_ascii_lowercase(),
             passes: m.passes.iter().map(|p| p.name().into()).collect(),
+            textures: m.texture_params(),
             axes: m
                 .axes
                 .iter()

@@ -9,6 +9,9 @@
 //!   ([`crate::stability::plan_substeps`]) turns the frame's time step into substeps that keep
 //!   every mode of the lattice inside the integrator's stable region, or refuses the
 //!   configuration with `r`, the limit and the growth per step.
+//! - `reflectors`: whether the scene names any object a reflector (`reflector = true`), as the
+//!   bool `reflectors`, for the `when` of the passes that draw and streak them: a scene with
+//!   no reflector runs none of them.
 
 use crate::diagnostic::Diagnostic;
 use crate::scene::{Integrator, Scene, Water};
@@ -32,10 +35,14 @@ pub const WAVE_EQUATION_OUTPUTS: &[&str] = &[
     "stores_velocity",
 ];
 
+/// The parameters `reflectors` sets.
+pub const REFLECTORS_OUTPUTS: &[&str] = &["reflectors"];
+
 /// The parameters a check sets.
 pub fn outputs(check: &str) -> &'static [&'static str] {
     match check {
         "wave_equation" => WAVE_EQUATION_OUTPUTS,
+        "reflectors" => REFLECTORS_OUTPUTS,
         _ => &[],
     }
 }
@@ -148,6 +155,19 @@ pub fn run(check: &str, scene: &Scene) -> Result<CheckOutcome, Diagnostic> {
                 ("stores_velocity", f64::from(u8::from(!water.integrator.stores_previous_height()))),
             ];
             Ok(CheckOutcome { values, summary })
+        }
+        "reflectors" => {
+            let names: Vec<&str> = scene.objects.iter().filter(|o| o.reflector).map(|o| o.name.as_str()).collect();
+            let summary = CheckSummary {
+                check: check.to_owned(),
+                text: if names.is_empty() {
+                    "no reflector: the reflection passes do not run".to_owned()
+                } else {
+                    format!("{} reflectors: {}", names.len(), names.join(", "))
+                },
+                figures: serde_json::json!({ "reflectors": names }),
+            };
+            Ok(CheckOutcome { values: vec![("reflectors", f64::from(u8::from(!names.is_empty())))], summary })
         }
         _ => Ok(CheckOutcome {
             values: Vec::new(),

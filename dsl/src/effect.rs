@@ -494,4 +494,4 @@ impl Effect {
 }
 
 /// The named checks the runtime knows.
-pub const KNOWN_CHECKS: &[&str] = &["wave_equation"];
+pub const KNOWN_CHECKS: &[&str] = &["wave_equation", "reflectors"];

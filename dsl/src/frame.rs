@@ -37,13 +37,24 @@ pub struct MaterialInfo {
     pub blended: bool,
     /// Its feature axes with their values, in declaration order.
     pub axes: Vec<(String, Vec<String>)>,
+    /// Its texture parameters: what a scene pass's optional read of a resource of the same name
+    /// binds (a pass reads an optional resource only when an object it draws samples it).
+    pub textures: Vec<String>,
 }
 
 /// The one rule for which scene passes an object draws in: its material takes part in the
 /// material pass; an object's colour is drawn once, in `refraction` when the material has that
 /// pass, else in `transparent` when the material is blended and has that pass (or has no
-/// `main`), in `main` otherwise; from the shadow light only objects that cast shadows draw. `dsl` reachability and the runtime both call this.
-pub fn object_draws_in(material: &MaterialInfo, casts_shadow: bool, material_pass: &str, view: View) -> bool {
+/// `main`), in `main` otherwise; from the shadow light only objects that cast shadows draw; in
+/// `reflection` only the objects the scene names reflectors. `dsl` reachability and the
+/// runtime both call this.
+pub fn object_draws_in(
+    material: &MaterialInfo,
+    casts_shadow: bool,
+    reflector: bool,
+    material_pass: &str,
+    view: View,
+) -> bool {
     let has = |p: &str| material.passes.iter().any(|x| x == p);
     if !has(material_pass) {
         return false;
@@ -54,6 +65,7 @@ pub fn object_draws_in(material: &MaterialInfo, casts_shadow: bool, material_pas
     match material_pass {
         "main" => !(has("refraction") || has("transparent") && material.blended),
         "transparent" => !has("refraction") && (material.blended || !has("main")),
+        "reflection" => reflector,
         _ => true,
     }
 }
@@ -459,12 +471,13 @@ pub fn plan(passes: &[PlanPass], resource_count: usize, outputs: &[usize]) -> Ve
 }
 
 /// Resolves the effects `scene` enables against the library's `effects` and materials.
-/// `draws(material_pass, view)` says whether any object of the scene draws in a scene pass.
+/// `draws(material_pass, view, texture)` says whether any object of the scene draws in a scene
+/// pass (with `Some(texture)`: any whose material has that texture parameter).
 pub fn resolve(
     scene: &Scene,
     effects: &[Effect],
     material: &dyn Fn(&str) -> Option<MaterialInfo>,
-    draws: &dyn Fn(&str, View) -> bool,
+    draws: &dyn Fn(&str, View, Option<&str>) -> bool,
 ) -> Result<Frame, Diagnostics> {
     let mut diags = Diagnostics::default();
     let names: Vec<&str> = effects.iter().map(|e| e.name.as_str()).collect();
@@ -594,6 +607,13 @@ pub fn resolve(
                 _ => None,
             };
             for r in pass.reads.iter().chain(&drawn) {
+                // An optional read of a scene pass none of whose objects samples it: their
+                // materials keep their defaults, and nothing need make it for this pass.
+                if let PassKind::Scene { material_pass, view } = &pass.kind {
+                    if pass.optional.contains(&r.resource) && !draws(material_pass, *view, Some(&r.resource)) {
+                        continue;
+                    }
+                }
                 let Some(di) = declared.iter().position(|d| d.decl.name() == r.resource) else {
                     // An optional read of what no enabled effect declares: the material's default.
                     if !pass.optional.contains(&r.resource) {
@@ -778,7 +798,7 @@ pub fn resolve(
             let culled = if !runs {
                 Some(Culled::Disabled(pass.when.clone().unwrap_or_default()))
             } else if let PassKind::Scene { material_pass, view } = &pass.kind {
-                (!draws(material_pass, *view)).then_some(Culled::NothingToDraw)
+                (!draws(material_pass, *view, None)).then_some(Culled::NothingToDraw)
             } else {
                 None
             };

@@ -152,8 +152,6 @@ pub fn reflect(material: &Material, pass: Pass) -> Reflection {
     if geometry {
         bindings.push(sampled(0, 1, "shadow_map", BindingKind::ShadowSampler, "2d"));
         bindings.push(sampled(0, 2, "shadow_rotation", BindingKind::CombinedImageSampler, "2d"));
-        // The half-size reflection buffer of the wet-reflection pass (black when a scene has none).
-        bindings.push(sampled(0, 3, "reflection_buffer", BindingKind::CombinedImageSampler, "2d"));
     }
     let block = param_block(material);
     if !block.members.is_empty() {

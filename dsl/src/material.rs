@@ -387,6 +387,15 @@ pub struct Material {
 }
 
 impl Material {
+    /// The names of its texture parameters (2-D and cube), in declaration order.
+    pub fn texture_params(&self) -> Vec<String> {
+        self.params
+            .iter()
+            .filter(|p| matches!(p.ty, ParamType::Texture2d | ParamType::TextureCube))
+            .map(|p| p.name.clone())
+            .collect()
+    }
+
     pub fn axis(&self, name: &str) -> Option<(usize, &Axis)> {
         self.axes.iter().enumerate().find(|(_, a)| a.name == name)
     }

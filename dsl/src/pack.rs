@@ -3,7 +3,8 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "DPOURPAK"
-//! 8       4     format version (u32 LE), currently 2 (2 added the effect files)
+//! 8       4     format version (u32 LE), currently 4 (2 added the effect files, 4 the
+//!               materials' texture parameters)
 //! 12      4     blob count (u32 LE)
 //! 16      8     manifest length in bytes (u64 LE)
 //! 24      8     blob area length in bytes (u64 LE)
@@ -29,7 +30,7 @@ use crate::layout::Reflection;
 use crate::material::Stage;
 
 pub const MAGIC: &[u8; 8] = b"DPOURPAK";
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_LEN: usize = 32;
 const BLOB_ENTRY_LEN: usize = 48;
 const CHECKSUM_LEN: usize = 32;
@@ -50,6 +51,8 @@ pub struct MaterialEntry {
     pub domain: String,
     pub blend: String,
     pub passes: Vec<String>,
+    /// Its texture parameters (see [`crate::frame::MaterialInfo::textures`]).
+    pub textures: Vec<String>,
     pub axes: Vec<AxisEntry>,
     pub permutations: u64,
     /// Permutations per pass.

@@ -71,12 +71,14 @@ impl Needed {
 pub fn resolve_frame(scene: &Scene, library: &Library) -> Result<Frame, Diagnostics> {
     let info = |name: &str| library.material_info(name);
     let has_shadow_light = scene.lights.iter().any(|l| l.casts_shadow);
-    let draws = |material_pass: &str, view: View| {
+    let draws = |material_pass: &str, view: View, texture: Option<&str>| {
         (view != View::ShadowLight || has_shadow_light)
-            && scene
-                .objects
-                .iter()
-                .any(|o| info(&o.material).is_some_and(|m| object_draws_in(&m, o.casts_shadow, material_pass, view)))
+            && scene.objects.iter().any(|o| {
+                info(&o.material).is_some_and(|m| {
+                    object_draws_in(&m, o.casts_shadow, o.reflector, material_pass, view)
+                        && texture.is_none_or(|t| m.textures.iter().any(|x| x == t))
+                })
+            })
     };
     frame::resolve(scene, &library.effects, &info, &draws)
 }
@@ -124,7 +126,7 @@ pub fn reachable(scene: &Scene, library: &Library) -> Result<Vec<Needed>, Diagno
                     let Some(mi) = find(&object.material) else { continue };
                     let m = &library.materials[mi];
                     let Some(info) = library.material_info(&m.name) else { continue };
-                    if !object_draws_in(&info, object.casts_shadow, material_pass, *view) {
+                    if !object_draws_in(&info, object.casts_shadow, object.reflector, material_pass, *view) {
                         continue;
                     }
                     let axes: Vec<AxisInfo> = m

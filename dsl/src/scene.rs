@@ -67,6 +67,11 @@ pub struct SceneObject {
     pub params: Vec<(String, ParamOverride)>,
     /// Whether the object casts shadows into the shadow map.
     pub casts_shadow: bool,
+    /// Whether the object is one of the reflectors the wet surfaces mirror (chapter section
+    /// 3.5.1: "all objects that can be viewed as reflectors are identified as such by the
+    /// artists a priori"): a bright light, a dark pole, a proxy quad or a blocker. Only
+    /// reflectors draw in scene passes of material pass `reflection`.
+    pub reflector: bool,
     /// Span of the object's `[[objects]]` header in the scene file.
     pub span: Range<usize>,
     /// Spans of the object's values, for diagnostics about them.

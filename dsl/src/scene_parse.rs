@@ -13,7 +13,7 @@
 //! [[camera.keys]]              # time, position, target
 //! [[objects]]                  # name, mesh, material, features, switchable, position,
 //!                              # rotation, scale, lightmap, lightning_lightmap,
-//!                              # lightning_mix, params, casts_shadow
+//!                              # lightning_mix, params, casts_shadow, reflector
 //! [[lights]]                   # kind, shadow, bake, position, direction, color,
 //!                              # intensity, radius, cone
 //! [lightning]                  # directions, opacity_bias, and [[lightning.keys]]
@@ -542,6 +542,7 @@ impl Cx {
             lightning_mix: [1.0, 1.0],
             params: Vec::new(),
             casts_shadow: true,
+            reflector: false,
             span: span.clone(),
             spans: ObjectSpans::default(),
         };
@@ -583,6 +584,7 @@ impl Cx {
                 }
                 "params" => self.param_overrides(value, &mut o.params, &mut spans.params),
                 "casts_shadow" => self.boolean(value, "objects.casts_shadow").map(|b| o.casts_shadow = b).is_some(),
+                "reflector" => self.boolean(value, "objects.reflector").map(|b| o.reflector = b).is_some(),
                 other => {
                     self.unknown_key(key, other, "in [[objects]]", &OBJECT_KEYS);
                     false
@@ -995,7 +997,7 @@ struct PendingUse {
     keys: Vec<(EffectKey, Range<usize>)>,
 }
 
-const OBJECT_KEYS: [&str; 13] = [
+const OBJECT_KEYS: [&str; 14] = [
     "name",
     "mesh",
     "material",
@@ -1009,6 +1011,7 @@ const OBJECT_KEYS: [&str; 13] = [
     "lightning_mix",
     "params",
     "casts_shadow",
+    "reflector",
 ];
 
 fn kind_name(kind: LightKind) -> &'static str {

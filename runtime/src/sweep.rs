@@ -429,7 +429,6 @@ impl Fixtures {
         match (b.set, b.name.as_str(), b.dimension.as_str()) {
             (_, _, "cube") => (&self.cube_map, &self.samplers.material),
             (0, "shadow_rotation", _) => (&self.rotation, &self.samplers.rotation),
-            (0, "reflection_buffer", _) => (builtin("black"), &self.samplers.material),
             (2, "lightmap", _) => (&self.lightmap, &self.samplers.lightmap),
             (_, name, _) => {
                 let fallback = if name.contains("normal") { "flat_normal" } else { "gray" };

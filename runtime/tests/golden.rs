@@ -1,7 +1,7 @@
 //! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
 //! `scenes/test_lightning`, and `scenes/rain` and the ToyShop corner `scenes/toyshop` after a
 //! warm-up of [`WARM_UP`] frames, the rain at its steady state, and the pane of `scenes/glass`
-//! after [`GLASS_WARM_UP`]) and a street corner built in
+//! after [`GLASS_WARM_UP`], and the streaky reflections of `scenes/toyshop/reflections.toml`) and a street corner built in
 //! code (fog, glow, a directional shadow, and the same corner without post-processing)
 //! rendered at 256×144 on the validating device and compared with the PNGs committed under
 //! `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning` measured
@@ -165,7 +165,12 @@ fn mean_luminance(image: &Rgba8Image) -> f64 {
 
 /// A committed scene under `scenes/`.
 fn committed_scene(name: &str) -> Scene {
-    let path = support::repo_root().join("scenes").join(name).join("scene.toml");
+    committed_scene_file(&format!("{name}/scene.toml"))
+}
+
+/// A committed scene file, by its path under `scenes/`.
+fn committed_scene_file(path: &str) -> Scene {
+    let path = support::repo_root().join("scenes").join(path);
     downpour_dsl::scene_parse::load_scene(&path).unwrap_or_else(|d| panic!("{}", d.render()))
 }
 
@@ -194,6 +199,7 @@ fn goldens_match() {
 
     let mut scenes: Vec<Scene> =
         ["test_plane", "test_shadow", "test_lightning", "rain", "glass", "toyshop"].map(committed_scene).into();
+    scenes.push(committed_scene_file("toyshop/reflections.toml"));
     // What the committed scenes leave out: fog, glow, a directional shadow light and a point
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
@@ -272,6 +278,20 @@ fn flip_fails_a_changed_rain_frame() {
     assert!(mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99, "splashes make no difference FLIP sees");
 
     // The glass with its pane dry (no droplets effect): FLIP sees the drops.
+    // The reflection scene without its reflections: FLIP sees them.
+    let dry = {
+        let mut s = committed_scene_file("toyshop/reflections.toml");
+        s.effects.retain(|e| e.name != "reflections");
+        s
+    };
+    let frames = render_frames(&pack, &dry, 1);
+    let (mean, p99) = flip(&golden("reflections"), frames.last().unwrap());
+    eprintln!("reflections without reflections: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
+    assert!(
+        mean > DEFAULT_TOLERANCE.flip_mean || p99 > DEFAULT_TOLERANCE.flip_p99,
+        "the reflections make no difference FLIP sees"
+    );
+
     let mut dry = committed_scene("glass");
     dry.effects.retain(|e| e.name != "droplets");
     let frames = render_frames(&pack, &dry, 1);

@@ -19,6 +19,7 @@ pub fn material_info(material: &MaterialEntry) -> MaterialInfo {
         passes: material.passes.clone(),
         blended: material.blend != "opaque",
         axes: material.axes.iter().map(|a| (a.name.clone(), a.values.clone())).collect(),
+        textures: material.textures.clone(),
     }
 }
 
@@ -84,7 +85,7 @@ pub fn draws_in(
 ) -> bool {
     library
         .material(&object.material)
-        .is_some_and(|m| object_draws_in(&material_info(m), object.casts_shadow, material_pass, view))
+        .is_some_and(|m| object_draws_in(&material_info(m), object.casts_shadow, object.reflector, material_pass, view))
 }
 
 /// The permutation `object` binds in `material_pass`: the first of the combinations its

@@ -136,9 +136,14 @@ pub fn resolve_frame(scene: &Scene, library: &PipelineLibrary, output: [u32; 2])
     let effects = pack_effects(library.pack()).map_err(RenderError::Diagnostics)?;
     let has_shadow_light = scene.lights.iter().any(|l| l.casts_shadow);
     let info = |name: &str| library.material(name).map(material_info);
-    let draws = |material_pass: &str, view: View| {
+    let draws = |material_pass: &str, view: View, texture: Option<&str>| {
         (view != View::ShadowLight || has_shadow_light)
-            && scene.objects.iter().any(|o| scene_pass::draws_in(library, o, material_pass, view))
+            && scene.objects.iter().any(|o| {
+                scene_pass::draws_in(library, o, material_pass, view)
+                    && texture.is_none_or(|t| {
+                        library.material(&o.material).is_some_and(|m| m.textures.iter().any(|x| x == t))
+                    })
+            })
     };
     let mut sized = scene.clone();
     sized.resolution = output;
