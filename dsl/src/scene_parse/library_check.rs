@@ -121,7 +121,19 @@ impl Cx {
             (ParamType::Texture2d | ParamType::TextureCube, ParamOverride::Texture(t)) => {
                 if !BUILTIN_TEXTURES.contains(&t.as_str()) {
                     let path = scene.root.join(t);
-                    if t.contains("..") || Path::new(t).is_absolute() || !path.is_file() {
+                    let escapes = Path::new(t).components().any(|c| matches!(c, std::path::Component::ParentDir));
+                    if escapes || Path::new(t).is_absolute() {
+                        let d = self.error(
+                            span,
+                            format!("texture `{t}` of parameter `{name}` is not inside the scene's folder"),
+                        );
+                        d.label = Some("leaves the scene folder".into());
+                        d.hint = Some(format!(
+                            "a texture path is relative to the scene folder and stays in it (no `..`, not absolute); \
+                             copy the texture in, or use a built-in: {}",
+                            BUILTIN_TEXTURES.join(", ")
+                        ));
+                    } else if !path.is_file() {
                         let d = self
                             .error(span, format!("texture `{}` of parameter `{name}` does not exist", path.display()));
                         d.label = Some("no such file".into());
