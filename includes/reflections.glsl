@@ -12,8 +12,8 @@
 // outputs: reflection_read, reflection_streak_weight, REFLECTION_MAX_TAPS.
 // units:   screen uv (0..1, origin top left); sigma in texels of the buffer.
 // range:   reflection_read is finite and >= 0 for any input: the uv is clamped to the buffer,
-//          non-finite normals read the unwarped texel. reflection_streak_weight is the
-//          normalised Gaussian weight, 1 for sigma <= 0 at tap 0.
+//          non-finite normals read the unwarped texel. reflection_streak_weight is in [0, 1],
+//          1 at tap 0.
 
 #include "math.glsl"
 
@@ -30,19 +30,13 @@ vec3 reflection_read(sampler2D streaks, vec2 screen_uv, vec3 n, vec3 geometric_n
     return dp_sanitize(texture(streaks, uv).rgb / max(frame.hdr.x, 1e-6));
 }
 
-// The weight of tap i of 2 * taps + 1, spaced `spacing` texels apart, of a Gaussian of `sigma`
-// texels, divided by the sum of all the taps' weights.
-float reflection_streak_weight(int i, int taps, float spacing, float sigma) {
+// The Gaussian weight of tap i, spaced `spacing` texels apart, of `sigma` texels (not
+// normalised: a blur divides by the sum of the weights of its taps); 1 at tap 0 and 0 elsewhere
+// for sigma <= 0.
+float reflection_streak_weight(int i, float spacing, float sigma) {
     if (!(sigma > 0.0)) {
         return i == 0 ? 1.0 : 0.0;
     }
-    float total = 0.0;
-    for (int k = -REFLECTION_MAX_TAPS; k <= REFLECTION_MAX_TAPS; ++k) {
-        if (abs(k) <= taps) {
-            float x = float(k) * spacing;
-            total += exp(-0.5 * x * x / (sigma * sigma));
-        }
-    }
-    float x = float(i) * spacing;
-    return exp(-0.5 * x * x / (sigma * sigma)) / max(total, 1e-6);
+    float x = float(i) * spacing / sigma;
+    return exp(-0.5 * x * x);
 }

@@ -1,5 +1,5 @@
 //! The examples the rain chapters of the book show (`rain.md`, `lights.md`, `rain_halos.md`,
-//! `glass.md`)
+//! `glass.md`, `reflections.md`)
 //! are what the tool takes: a block of scene effects is appended to the rain scene's objects and
 //! resolved against the library; a block of objects is an excerpt of the ToyShop scene, line for
 //! line; a block of an effect file's tables is an excerpt of that effect file. Blocks that
@@ -64,7 +64,7 @@ fn assert_resolves(page: &str, effects: &str) {
 #[test]
 fn the_rain_chapters_examples_are_what_the_tool_takes() {
     let mut checked = 0;
-    for page in ["rain.md", "lights.md", "rain_halos.md", "glass.md"] {
+    for page in ["rain.md", "lights.md", "rain_halos.md", "glass.md", "reflections.md"] {
         for block in toml_blocks(page) {
             if block.trim_start().starts_with("{{#include") {
                 continue;

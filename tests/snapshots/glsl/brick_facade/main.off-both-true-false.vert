@@ -47,7 +47,6 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
 } frame;
 layout(set = 0, binding = 1) uniform sampler2DShadow shadow_map;
 layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
-layout(set = 0, binding = 3) uniform sampler2D reflection_buffer;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)

@@ -13,6 +13,7 @@
 // include fog 9b3d8033 (1 of 3 functions)
 // include normal_map 7fd0fdbf (2 of 2 functions)
 // include wet 9f82b8e9 (2 of 5 functions)
+// include reflections c282656c (1 of 2 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -65,7 +66,6 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
 } frame;
 layout(set = 0, binding = 1) uniform sampler2DShadow shadow_map;
 layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
-layout(set = 0, binding = 3) uniform sampler2D reflection_buffer;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
@@ -74,10 +74,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float gap_water; // offset 28 (float)
     float porosity; // offset 32 (float)
     float fresnel_power; // offset 36 (float)
+    float reflectivity; // offset 40 (float)
+    float reflection_warp; // offset 44 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
 layout(set = 1, binding = 3) uniform sampler2D height;
+layout(set = 1, binding = 4) uniform sampler2D reflection_buffer;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -155,8 +158,9 @@ layout(location = 0) out vec4 out_color;
 #include "fog.glsl"
 #include "normal_map.glsl"
 #include "wet.glsl"
+#include "reflections.glsl"
 
-#line 34 "materials/street/cobblestone_sidewalk.toml"
+#line 39 "materials/street/cobblestone_sidewalk.toml"
 SurfaceOut surface(SurfaceIn s) {
     vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
     vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, s.uv0).rgb, params.normal_strength);
@@ -172,9 +176,12 @@ SurfaceOut surface(SurfaceIn s) {
     float rough = wet_roughness(params.roughness, wetness, params.porosity);
     vec3 color = base * lightmap_radiance(s.uv1);
 #if PASS != PASS_REFLECTION
+    // The mirrored, streaked lights, bent by the water's normal, where the surface is wet.
+    vec3 mirrored = reflection_read(reflection_buffer, s.screen_uv, n, s.normal, params.reflection_warp);
     Lighting lit = light_dynamic(s.world_pos, n, s.view_dir, rough, gl_FragCoord.xy);
     float f = fresnel_power_term(n, s.view_dir, params.fresnel_power, 0.04, wetness);
     color += base * lit.diffuse + lit.specular * f;
+    color += mirrored * f * params.reflectivity;
 #endif
     SurfaceOut o = SurfaceOut(color, 0.0, 1.0);
 #if FOG

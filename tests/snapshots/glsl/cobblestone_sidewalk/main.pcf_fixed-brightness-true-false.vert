@@ -47,7 +47,6 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
 } frame;
 layout(set = 0, binding = 1) uniform sampler2DShadow shadow_map;
 layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
-layout(set = 0, binding = 3) uniform sampler2D reflection_buffer;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
@@ -56,10 +55,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float gap_water; // offset 28 (float)
     float porosity; // offset 32 (float)
     float fresnel_power; // offset 36 (float)
+    float reflectivity; // offset 40 (float)
+    float reflection_warp; // offset 44 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
 layout(set = 1, binding = 3) uniform sampler2D height;
+layout(set = 1, binding = 4) uniform sampler2D reflection_buffer;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model

@@ -47,7 +47,6 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
 } frame;
 layout(set = 0, binding = 1) uniform sampler2DShadow shadow_map;
 layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
-layout(set = 0, binding = 3) uniform sampler2D reflection_buffer;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
@@ -58,11 +57,14 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float puddle_influence; // offset 36 (float)
     float ripple_scale; // offset 40 (float)
     float ripple_rotation; // offset 44 (angle)
+    float reflectivity; // offset 48 (float)
+    float reflection_warp; // offset 52 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
 layout(set = 1, binding = 3) uniform sampler2D puddle_depth;
 layout(set = 1, binding = 4) uniform sampler2D ripple_normals;
+layout(set = 1, binding = 5) uniform sampler2D reflection_buffer;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
