@@ -1126,6 +1126,14 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
         let p = &effect.params[i];
         match value.as_type(p.ty) {
             Some(v) => {
+                if let Some(problem) = v.iter().find_map(|x| crate::narrow::f32_narrowing_problem(*x)) {
+                    diags.push(
+                        Diagnostic::at(&scene.file, span.clone(), format!("`{}.{name}`: {problem}", effect.name))
+                            .with_label("not a 32-bit float")
+                            .with_hint(crate::narrow::NARROWING_HINT),
+                    );
+                    return None;
+                }
                 if let Some((lo, hi)) = p.range {
                     if let Some(x) = v.iter().find(|x| **x < lo || **x > hi) {
                         diags.push(

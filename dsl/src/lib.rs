@@ -28,6 +28,7 @@ pub mod includes;
 pub mod key;
 pub mod layout;
 pub mod material;
+pub mod narrow;
 pub mod pack;
 pub mod parse;
 pub mod permutation;

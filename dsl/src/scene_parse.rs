@@ -289,6 +289,18 @@ impl Cx {
             d.label = Some("out of range".into());
             return None;
         }
+        self.narrowed(x, value, what)
+    }
+
+    /// `x` as the f32 the GPU gets, or an error at `value` when the narrowing would turn it
+    /// into 0, a subnormal or infinity ([`crate::narrow`]).
+    fn narrowed(&mut self, x: f64, value: &Value, what: &str) -> Option<f32> {
+        if let Some(problem) = crate::narrow::f32_narrowing_problem(x) {
+            let d = self.error(value.span(), format!("`{what}`: {problem}"));
+            d.label = Some("not a 32-bit float".into());
+            d.hint = Some(crate::narrow::NARROWING_HINT.into());
+            return None;
+        }
         Some(x as f32)
     }
 
@@ -325,7 +337,7 @@ impl Cx {
         let mut out = [0.0; N];
         for (o, item) in out.iter_mut().zip(items.iter()) {
             match number_of(item) {
-                Some(x) if x.is_finite() => *o = x as f32,
+                Some(x) if x.is_finite() => *o = self.narrowed(x, item, what)?,
                 _ => {
                     self.error(
                         item.span(),
@@ -618,7 +630,7 @@ impl Cx {
 
     fn scale(&mut self, value: &Value) -> Option<[f32; 3]> {
         let v = match number_of(value) {
-            Some(x) => [x as f32; 3],
+            Some(x) => [self.narrowed(x, value, "objects.scale")?; 3],
             None if matches!(value.get_ref(), DeValue::Array(_)) => self.numbers::<3>(value, "objects.scale")?,
             None => {
                 self.wrong_type(value, "objects.scale", "a number or an array of 3 numbers");

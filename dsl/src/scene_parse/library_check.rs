@@ -155,6 +155,12 @@ impl Cx {
                     );
                     return;
                 }
+                if let Some(problem) = v.iter().find_map(|x| crate::narrow::f32_narrowing_problem(*x)) {
+                    let d = self.error(span, format!("parameter `{name}`: {problem}"));
+                    d.label = Some("not a 32-bit float".into());
+                    d.hint = Some(crate::narrow::NARROWING_HINT.into());
+                    return;
+                }
                 if *ty == ParamType::Int && v[0].fract() != 0.0 {
                     self.error(span, format!("parameter `{name}` is an int, but the value is {}", v[0]));
                     return;
