@@ -185,6 +185,44 @@ fn damaged_packs_are_refused_with_what_is_wrong() {
     assert!(stderr.contains("cannot read pack"), "{stderr}");
 }
 
+/// Packs forged to pass the whole-file checksum: a module altered after the blob table was
+/// written, and a module made malformed with its hash and the checksum recomputed. Both are
+/// refused before anything reaches a driver, naming the module and the permutation.
+#[test]
+fn forged_packs_with_valid_checksums_are_refused() {
+    use downpour_dsl::pack::Pack;
+    let dir = tempfile::tempdir().unwrap();
+    let pack = build_small_pack(dir.path());
+    let good = Pack::read(&pack).unwrap();
+
+    let mut altered = good.clone();
+    altered.modules[0][10] ^= 0x1;
+    let mut malformed = good.clone();
+    // The first instruction claims more words than the module holds.
+    malformed.modules[0][5] = (0xffff << 16) | (malformed.modules[0][5] & 0xffff);
+    let bytes: Vec<u8> = malformed.modules[0].iter().flat_map(|w| w.to_le_bytes()).collect();
+    malformed.module_hashes[0] = *blake3::hash(&bytes).as_bytes();
+    let mut not_spirv = good.clone();
+    not_spirv.modules[0][0] = 0xdead_beef;
+    let bytes: Vec<u8> = not_spirv.modules[0].iter().flat_map(|w| w.to_le_bytes()).collect();
+    not_spirv.module_hashes[0] = *blake3::hash(&bytes).as_bytes();
+
+    for (name, forged, needle) in [
+        ("altered", altered, "does not match its hash in the blob table"),
+        ("malformed", malformed, "is not valid SPIR-V: instruction at word 5"),
+        ("not_spirv", not_spirv, "is not valid SPIR-V: magic number 0xdeadbeef"),
+    ] {
+        let path = dir.path().join(format!("{name}.pack"));
+        fs::write(&path, forged.to_bytes()).unwrap();
+        let (code, stderr) = inspect_error(&path);
+        assert_eq!(code, Some(1), "{name}: {stderr}");
+        assert!(
+            stderr.contains(needle) && stderr.contains("module 0 (permutation"),
+            "{name}: `{stderr}` should say `{needle}`"
+        );
+    }
+}
+
 /// A reader that stops early (`downpour inspect PACK | head -1`) ends `inspect` by SIGPIPE, as
 /// any command-line tool, and never in a panic: the pipe is closed before the pack is read.
 #[cfg(unix)]

@@ -285,6 +285,24 @@ impl Pack {
                 return Err(corrupt(format!("permutation {} refers to a missing module or layout", p.key)));
             }
         }
+        // The whole-file checksum says the file is what was written, not that what was written
+        // is sound: every module must also be the one its hash names and well-formed SPIR-V
+        // before anything of it reaches a driver.
+        for i in 0..count {
+            let user = || {
+                manifest.permutations.iter().find(|p| p.stages.iter().any(|s| s.module as usize == i)).map_or_else(
+                    || "no permutation".to_owned(),
+                    |p| format!("permutation {} of `{}`", p.key, p.material),
+                )
+            };
+            let data: Vec<u8> = modules[i].iter().flat_map(|w| w.to_le_bytes()).collect();
+            if blake3::hash(&data).as_bytes() != &module_hashes[i] {
+                return Err(corrupt(format!("module {i} ({}) does not match its hash in the blob table", user())));
+            }
+            if let Err(why) = check_spirv(&modules[i]) {
+                return Err(corrupt(format!("module {i} ({}) is not valid SPIR-V: {why}", user())));
+            }
+        }
         Ok(Pack { manifest, modules, module_hashes })
     }
 
@@ -298,6 +316,52 @@ impl Pack {
     pub fn permutation(&self, key: PermutationKey) -> Option<&PermutationEntry> {
         self.manifest.permutations.iter().find(|p| p.key == key)
     }
+}
+
+/// The structure of a SPIR-V module (SPIR-V 1.x, section 2.3 and 2.4 of the specification):
+/// the magic number, a version of 1.0 to 1.6, a non-zero id bound, schema 0, then instructions
+/// whose word counts are at least 1 and tile the module exactly, one `OpMemoryModel` and at
+/// least one `OpEntryPoint`. This is not the Khronos validator (the runtime's tests run with the validation
+/// layer), but nothing that fails it is handed to a driver.
+pub fn check_spirv(words: &[u32]) -> Result<(), String> {
+    const MAGIC: u32 = 0x0723_0203;
+    const OP_ENTRY_POINT: u32 = 15;
+    const OP_MEMORY_MODEL: u32 = 14;
+    if words.len() < 5 {
+        return Err(format!("{} words, shorter than the header", words.len()));
+    }
+    if words[0] != MAGIC {
+        return Err(format!("magic number {:#010x}", words[0]));
+    }
+    let (major, minor) = ((words[1] >> 16) & 0xff, (words[1] >> 8) & 0xff);
+    if major != 1 || minor > 6 || words[1] & 0xff00_00ff != 0 {
+        return Err(format!("version word {:#010x}", words[1]));
+    }
+    let bound = words[3];
+    if bound == 0 || bound > 1 << 22 {
+        return Err(format!("id bound {bound}"));
+    }
+    if words[4] != 0 {
+        return Err(format!("schema {}", words[4]));
+    }
+    let (mut at, mut entry_points, mut memory_model) = (5usize, 0, 0);
+    while at < words.len() {
+        let count = (words[at] >> 16) as usize;
+        let opcode = words[at] & 0xffff;
+        if count == 0 || at + count > words.len() {
+            return Err(format!("instruction at word {at} (opcode {opcode}) has word count {count}"));
+        }
+        match opcode {
+            OP_ENTRY_POINT => entry_points += 1,
+            OP_MEMORY_MODEL => memory_model += 1,
+            _ => {}
+        }
+        at += count;
+    }
+    if memory_model != 1 || entry_points == 0 {
+        return Err(format!("{memory_model} OpMemoryModel and {entry_points} OpEntryPoint instructions"));
+    }
+    Ok(())
 }
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over
