@@ -288,3 +288,24 @@ fn usage_errors_exit_1_and_zero_frames_is_one() {
     let help = Command::new(bin()).arg("--help").output().unwrap();
     assert_eq!(help.status.code(), Some(0));
 }
+
+/// A mesh the OBJ loader would take in silently wrong (`tests/render_bad_mesh/`: a face of two
+/// corners, a vertex at infinity) fails the render at the mesh's line, exit 1, nothing written.
+/// Meshes are read by the renderer, not the compiler, so `build --scene` builds these scenes.
+#[test]
+fn malformed_meshes_fail_the_render_at_their_line() {
+    let dir = tempfile::tempdir().unwrap();
+    for (case, line) in [
+        ("face_of_two_corners", "line 6: a face needs at least three corners, this one has 2"),
+        ("vertex_not_finite", "line 3: vertex x is `inf`, not a finite number"),
+    ] {
+        let out = dir.path().join(case);
+        let out_arg = out.to_string_lossy().into_owned();
+        let scene = format!("tests/render_bad_mesh/{case}/scene.toml");
+        let output = render(&[&scene, "--out", &out_arg], &[]);
+        let stderr = stderr_of(&output);
+        assert_eq!(output.status.code(), Some(1), "{case}: {stderr}");
+        assert!(stderr.contains(&format!("tests/render_bad_mesh/{case}/bad.obj: {line}")), "{case}: {stderr}");
+        assert!(!out.exists(), "{case}: a failed render wrote its output");
+    }
+}

@@ -124,6 +124,17 @@ pub struct Light {
     pub span: Range<usize>,
 }
 
+/// The dynamic point lights the frame globals hold (`frame.point_lights`, two vec4 each).
+pub const MAX_DYNAMIC_POINT_LIGHTS: usize = 8;
+
+impl Light {
+    /// A point or spot light the materials light with at run time: not baked, not the shadow
+    /// light (which has its own globals), not directional.
+    pub fn is_dynamic_point(&self) -> bool {
+        !self.casts_shadow && !self.bake && self.kind != LightKind::Directional
+    }
+}
+
 /// A key of the lightning timeline: brightness of the two channels at a time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightningKey {

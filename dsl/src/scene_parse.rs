@@ -127,6 +127,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         }
     }
     cx.check_shadow_lights(&lights);
+    cx.check_dynamic_lights(&lights);
     if let Some(water) = effects.iter().find(|e: &&EffectUse| e.name == WATER_EFFECT) {
         if !doc.get_ref().contains_key("water") {
             let d = cx.error(water.span.clone(), "the water effect is on, but the scene has no [water] table");
@@ -831,6 +832,22 @@ impl Cx {
                     "the scene has one shadow map: only one light casts shadows (the first is at line {first_line})"
                 ));
             }
+        }
+    }
+
+    /// The dynamic point lights (neither baked, nor the shadow light, nor directional) that the
+    /// frame globals hold: at most [`crate::scene::MAX_DYNAMIC_POINT_LIGHTS`]; one more is an
+    /// error, not a light the materials silently never see.
+    fn check_dynamic_lights(&mut self, lights: &[Light]) {
+        let dynamic: Vec<&Light> = lights.iter().filter(|l| l.is_dynamic_point()).collect();
+        let max = crate::scene::MAX_DYNAMIC_POINT_LIGHTS;
+        for (i, l) in dynamic.iter().enumerate().skip(max) {
+            let d = self.error(l.span.clone(), format!("dynamic point light {} of at most {max}", i + 1));
+            d.label = Some("the materials would never see this light".into());
+            d.hint = Some(format!(
+                "the frame holds {max} dynamic point lights (neither baked nor the shadow light): bake this one \
+                 (`bake = true`) into the lightmaps, or remove it"
+            ));
         }
     }
 

@@ -12,7 +12,7 @@ use downpour_dsl::scene::{Camera, LightKind, Lightning, ParamOverride, Scene};
 use crate::math::{Mat4, Vec3};
 
 /// The point lights `frame.point_lights` holds (two vec4 each).
-pub const MAX_POINT_LIGHTS: usize = 8;
+pub const MAX_POINT_LIGHTS: usize = downpour_dsl::scene::MAX_DYNAMIC_POINT_LIGHTS;
 /// The shadow map's size in texels (section 3.3.3).
 pub const SHADOW_MAP_SIZE: u32 = 1024;
 /// Size of the tiled texture of random PCF kernel rotations.
@@ -299,12 +299,7 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
     put("reflection", &[inputs.reflection[0], inputs.reflection[1], 0.0, 0.0]);
     let texel = 1.0 / SHADOW_MAP_SIZE as f32;
     put("shadow_params", &[texel, 0.0015, 1.0 / ROTATION_TEXTURE_SIZE as f32, 1.5]);
-    let points: Vec<_> = scene
-        .lights
-        .iter()
-        .filter(|l| !l.casts_shadow && !l.bake && l.kind != LightKind::Directional)
-        .take(MAX_POINT_LIGHTS)
-        .collect();
+    let points: Vec<_> = scene.lights.iter().filter(|l| l.is_dynamic_point()).take(MAX_POINT_LIGHTS).collect();
     let mut lights = Vec::with_capacity(points.len() * 8);
     for l in &points {
         lights.extend_from_slice(&[l.position[0], l.position[1], l.position[2], l.radius]);

@@ -47,8 +47,12 @@ impl MeshData {
         (self.vertices.len() / SURFACE_VERTEX_FLOATS) as u32
     }
 
-    /// Reads an OBJ file (every model in it), triangulated.
+    /// Reads an OBJ file (every model in it), triangulated. A face of fewer than three corners
+    /// and a vertex that is not finite are errors at their line, not dropped or drawn.
     pub fn load_obj(path: &Path) -> Result<Self, AssetError> {
+        let bad = |reason: String| AssetError::Mesh { path: path.to_owned(), reason };
+        let text = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+        check_obj_lines(&String::from_utf8_lossy(&text)).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
         let options = tobj::LoadOptions { triangulate: true, single_index: true, ..tobj::LoadOptions::default() };
         let (models, _) = tobj::load_obj(path, &options)
             .map_err(|e| AssetError::Mesh { path: path.to_owned(), reason: e.to_string() })?;
@@ -105,6 +109,32 @@ impl MeshData {
         }
         Self { vertices, bounds: (lo, hi) }
     }
+}
+
+/// The OBJ statements tobj would silently drop or pass on: faces (`f`) of fewer than three
+/// corners, vertices (`v`) with a coordinate that is not a finite number. The first, as
+/// (1-based line, reason).
+fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("f") => {
+                let corners = words.take_while(|w| !w.starts_with('#')).count();
+                if corners < 3 {
+                    return Err((n + 1, format!("a face needs at least three corners, this one has {corners}")));
+                }
+            }
+            Some("v") => {
+                for (axis, w) in ["x", "y", "z"].iter().zip(words.by_ref()) {
+                    if !w.parse::<f32>().is_ok_and(f32::is_finite) {
+                        return Err((n + 1, format!("vertex {axis} is `{w}`, not a finite number")));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// A mesh's vertex buffer on the device.
