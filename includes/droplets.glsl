@@ -2,12 +2,14 @@
 // Kaneda et al. 1999): the lattice of cells the simulation keeps, one step of it, the wipers
 // that clear it, and how the surfaces read the result.
 //
-// The pane is a lattice of `columns` x `rows` cells, row 0 at the top, "down" the direction
+// The pane is a lattice of `lattice` x `lattice` cells, row 0 at the top, "down" the direction
 // of steepest descent along the glass. A cell holds the water on it as an integer number of
-// micrograms kept in a float: every change of mass is a sum of integers below 2^24, which f32
-// holds exactly, so water is conserved exactly, step after step (added = on the glass +
-// drained at the bottom + wiped), not to a rounding error that accumulates. A cell that would
-// pass DROPLET_MAX_MASS spills the excess off the pane (counted as drained).
+// micrograms kept in a float: every change of mass is a sum of integers below 2^24 (a cell's
+// own water, what the three cells above send it and one new drop: at most
+// 4 * DROPLET_MAX_MASS + 1e6), which f32 holds exactly, so water is conserved exactly, step
+// after step (added = on the glass + drained at the bottom + wiped), not to a rounding error
+// that accumulates. A cell that would pass DROPLET_MAX_MASS spills the excess off the pane
+// (counted as drained).
 //
 // One step (two dispatches, `move` then `gather`, each a pure function of the previous state):
 //   move:   a still drop starts when its weight along the glass overcomes static friction,
@@ -23,8 +25,9 @@
 //           step must keep speed times dt under a cell (the effect's `substeps`).
 //   gather: each cell keeps what did not leave and takes what flowed into it from the three
 //           cells above (merging: mass adds, speed and traversal are mass-weighted means);
-//           water leaving the bottom row is drained. New drops land at random, and a wiper
-//           blade clears the cells it sweeps over during the step.
+//           water leaving the bottom row is drained. New drops land at random, at rest (they
+//           slow what they join), and a wiper blade clears the cells it sweeps over during the
+//           step.
 //
 // inputs:  cell and flow records, the lattice size, the step index (frame * substeps + round),
 //          pane parameters (tilt, friction, masses), the wipers' geometry and clock.
@@ -63,7 +66,7 @@ struct DropletLedger {
     uint steps;       // steps run
 };
 
-const float DROPLET_MAX_MASS = 8388608.0; // 2^23 micrograms: exact in f32 with room for a sum
+const float DROPLET_MAX_MASS = 2097152.0; // 2^21 micrograms (2 g a cell): four and a drop stay below 2^24
 const float DROPLET_STAYS = 2.0;
 const float DROPLET_GRAVITY = 9.81;
 const uint DROPLET_SALT_DIRECTION = 0x0d1e7u;

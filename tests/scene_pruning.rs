@@ -138,7 +138,11 @@ fn removing_an_object_removes_what_only_it_needed() {
             .map(|p| format!("{} {}", full_plan.library.materials[p.material].name, p.key))
             .collect();
         for extra in gone.difference(&only_it) {
-            assert!(by_effects.contains(extra), "removing `{}` removed {extra}, which it did not need alone", removed.name);
+            assert!(
+                by_effects.contains(extra),
+                "removing `{}` removed {extra}, which it did not need alone",
+                removed.name
+            );
         }
         if removed.name == "road" {
             // The road is the only object with puddles: the ripple simulation goes with it.

@@ -8,7 +8,10 @@
 //! - [`water`]: the ripple lattice of the water effect, its encodings and the fog.
 //! - [`rain`]: the raindrops' fall integrator (stiff and quadratic drag) and collision
 //!   tunnelling.
+//! - [`droplets`]: the drops running down a pane of glass: the lattice step mirrored on the
+//!   CPU, its mass conservation, its step size and stiff friction.
 
+pub mod droplets;
 pub mod rain;
 pub mod report;
 pub mod water;

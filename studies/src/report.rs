@@ -4,7 +4,8 @@
 //! One device serves every study. The sections, in order: the water ripples and their step
 //! benchmark ([`crate::water::report`]), the HDR encodings and the fog (CPU only), then the
 //! raindrops' fall integrators, linear against quadratic drag, the cost of one drop-update and
-//! collision tunnelling ([`crate::rain::report`]). The markdown and its PNGs are regenerated
+//! collision tunnelling ([`crate::rain::report`]), then the droplets on glass: the lattice's step
+//! size, mass drift and stiff friction ([`crate::droplets::report`], on the CPU). The markdown and its PNGs are regenerated
 //! together by one command, quoted in the report; the markdown is written atomically (a
 //! temporary file, then a rename).
 
@@ -80,6 +81,7 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
     crate::water::report::write_ripple_sections(&mut md, out, &device, &options.pack, command)?;
     crate::water::report::write_encoding_sections(&mut md, out, command)?;
     crate::rain::report::write_sections(&mut md, out, &device, &includes, command)?;
+    crate::droplets::report::write_sections(&mut md, out, &device, &options.pack, command)?;
 
     let path = out.join("accuracy.md");
     let tmp = out.join(".accuracy.md.tmp");

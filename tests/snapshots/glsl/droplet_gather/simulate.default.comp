@@ -2,7 +2,7 @@
 // material droplet_gather · pass simulate · stage compute · key 42df4c2cb7eb7499
 // include math fba22c36 (2 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets fa69829f (4 of 11 functions)
+// include droplets f43d1b5a (4 of 11 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -123,8 +123,6 @@ void kernel(uvec3 id) {
         }
     }
     mass += arrived;
-    float speed = mass > 0.0 ? momentum / mass : 0.0;
-    float traversal = mass > 0.0 ? travelled / mass : 0.0;
     float wetness = arrived > 0.0 || !stays ? 1.0 : c.wetness * exp(-dt / max(params.dry_time, 1.0e-3));
 
     // Rain: a new drop lands here with probability rain * cell area * dt.
@@ -138,6 +136,9 @@ void kernel(uvec3 id) {
             atomicAdd(droplet_ledger[0].added, uint(added));
         }
     }
+    // New drops land at rest: they bring mass, no momentum.
+    float speed = mass > 0.0 ? momentum / mass : 0.0;
+    float traversal = mass > 0.0 ? travelled / mass : 0.0;
     if (mass > DROPLET_MAX_MASS) {
         atomicAdd(droplet_ledger[0].drained, uint(mass - DROPLET_MAX_MASS));
         mass = DROPLET_MAX_MASS;

@@ -2,7 +2,7 @@
 // material droplet_normals · pass simulate · stage compute · key db81b18c4e32af21
 // include math fba22c36 (4 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets fa69829f (1 of 11 functions)
+// include droplets f43d1b5a (1 of 11 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

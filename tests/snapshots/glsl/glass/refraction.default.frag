@@ -2,7 +2,7 @@
 // material glass · pass refraction · stage fragment · key db466638c9fe1c34
 // include math fba22c36 (6 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets fa69829f (3 of 11 functions)
+// include droplets f43d1b5a (3 of 11 functions)
 // include fresnel 88d861a2 (2 of 3 functions)
 // include hdr 942960f5 (0 of 8 functions)
 // include shadow 8398ff79 (6 of 6 functions)
