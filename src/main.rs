@@ -56,8 +56,8 @@ enum Command {
         /// Build only the permutations this scene can reach.
         #[arg(long)]
         scene: Option<PathBuf>,
-        /// Compile threads (default: all cores).
-        #[arg(long)]
+        /// Compile threads (default: all cores), at most 256.
+        #[arg(long, value_parser = jobs_in_range)]
         jobs: Option<usize>,
         /// Cache folder for compiled SPIR-V.
         #[arg(long, default_value = "target/downpour/cache")]
@@ -97,8 +97,8 @@ enum Command {
     Bake {
         /// The scene file, or the folder holding its `scene.toml`.
         scene: PathBuf,
-        /// Bake threads (default: all cores); the output is the same for any number.
-        #[arg(long)]
+        /// Bake threads (default: all cores), at most 256; the output is the same for any number.
+        #[arg(long, value_parser = jobs_in_range)]
         jobs: Option<usize>,
         /// Ambient-occlusion rays per texel.
         #[arg(long, default_value_t = 32)]
@@ -181,6 +181,15 @@ enum Failure {
 impl From<Diagnostics> for Failure {
     fn from(d: Diagnostics) -> Self {
         Failure::User(d)
+    }
+}
+
+/// `--jobs`: 1 to [`downpour_dsl::limits::MAX_JOBS`] threads.
+fn jobs_in_range(text: &str) -> Result<usize, String> {
+    let max = downpour_dsl::limits::MAX_JOBS;
+    match text.parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!("expected a number of threads from 1 to {max}")),
     }
 }
 

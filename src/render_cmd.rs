@@ -47,8 +47,12 @@ fn user(message: impl Into<String>) -> Failure {
 
 pub fn parse_size(text: &str) -> Result<[u32; 2], Failure> {
     let parsed = text.split_once(['x', 'X']).and_then(|(w, h)| Some([w.trim().parse().ok()?, h.trim().parse().ok()?]));
+    let max = downpour_dsl::limits::MAX_IMAGE_SIDE;
     match parsed {
-        Some([w, h]) if w > 0 && h > 0 => Ok([w, h]),
+        Some([w, h]) if w > 0 && h > 0 && w <= max && h <= max => Ok([w, h]),
+        Some([w, h]) if w > 0 && h > 0 => {
+            Err(user(format!("--size `{text}` is larger than {max} texels on a side, the largest render target")))
+        }
         _ => Err(user(format!("--size `{text}` is not WIDTHxHEIGHT with both above 0, e.g. 256x144"))),
     }
 }

@@ -287,25 +287,42 @@ fn usage_errors_exit_1_and_zero_frames_is_one() {
     assert!(stderr.contains("unrecognized subcommand 'frobnicate'"), "{stderr}");
     let help = Command::new(bin()).arg("--help").output().unwrap();
     assert_eq!(help.status.code(), Some(0));
+    // Limits (dsl::limits): a render target no larger than 16384 on a side, at most 256 threads.
+    let huge = render(&["scenes/rain/scene.toml", "--size", "20000x10", "--out", &out_arg], &[]);
+    let stderr = String::from_utf8_lossy(&huge.stderr);
+    assert_eq!(huge.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("--size `20000x10` is larger than 16384 texels on a side"), "{stderr}");
+    let jobs = Command::new(bin())
+        .args(["build", "--jobs", "100000", "--out"])
+        .arg(dir.path().join("p.pack"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&jobs.stderr);
+    assert_eq!(jobs.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("expected a number of threads from 1 to 256"), "{stderr}");
+    assert!(!out.exists() && !dir.path().join("p.pack").exists(), "nothing is written");
 }
 
-/// A mesh the OBJ loader would take in silently wrong (`tests/render_bad_mesh/`: a face of two
-/// corners, a vertex at infinity) fails the render at the mesh's line, exit 1, nothing written.
-/// Meshes are read by the renderer, not the compiler, so `build --scene` builds these scenes.
+/// Files the renderer reads (`tests/render_bad_assets/`): a mesh the OBJ loader would take in
+/// silently wrong (a face of two corners, a vertex at infinity) fails the render at the mesh's
+/// line, and a texture whose header claims 100000² texels is refused from its header before
+/// anything is allocated; exit 1, nothing written. The compiler does not read these files, so
+/// `build --scene` builds these scenes.
 #[test]
-fn malformed_meshes_fail_the_render_at_their_line() {
+fn malformed_meshes_and_huge_textures_fail_the_render() {
     let dir = tempfile::tempdir().unwrap();
     for (case, line) in [
-        ("face_of_two_corners", "line 6: a face needs at least three corners, this one has 2"),
-        ("vertex_not_finite", "line 3: vertex x is `inf`, not a finite number"),
+        ("face_of_two_corners", "bad.obj: line 6: a face needs at least three corners, this one has 2"),
+        ("vertex_not_finite", "bad.obj: line 3: vertex x is `inf`, not a finite number"),
+        ("texture_too_large", "huge.png: 100000x100000 texels, larger than 8192 on a side, the largest texture"),
     ] {
         let out = dir.path().join(case);
         let out_arg = out.to_string_lossy().into_owned();
-        let scene = format!("tests/render_bad_mesh/{case}/scene.toml");
+        let scene = format!("tests/render_bad_assets/{case}/scene.toml");
         let output = render(&[&scene, "--out", &out_arg], &[]);
         let stderr = stderr_of(&output);
         assert_eq!(output.status.code(), Some(1), "{case}: {stderr}");
-        assert!(stderr.contains(&format!("tests/render_bad_mesh/{case}/bad.obj: {line}")), "{case}: {stderr}");
+        assert!(stderr.contains(&format!("tests/render_bad_assets/{case}/{line}")), "{case}: {stderr}");
         assert!(!out.exists(), "{case}: a failed render wrote its output");
     }
 }

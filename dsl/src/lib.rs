@@ -27,6 +27,7 @@ pub mod frame;
 pub mod includes;
 pub mod key;
 pub mod layout;
+pub mod limits;
 pub mod material;
 pub mod narrow;
 pub mod pack;

@@ -398,8 +398,9 @@ impl Cx {
                         self.error(value.span(), "`scene.resolution` must be `[width, height]`");
                         continue;
                     }
-                    let w = self.integer(&items[0], "scene.resolution width", 1, 16384);
-                    let hh = self.integer(&items[1], "scene.resolution height", 1, 16384);
+                    let max = i64::from(crate::limits::MAX_IMAGE_SIDE);
+                    let w = self.integer(&items[0], "scene.resolution width", 1, max);
+                    let hh = self.integer(&items[1], "scene.resolution height", 1, max);
                     if let (Some(w), Some(hh)) = (w, hh) {
                         h.resolution = [w, hh];
                     }

@@ -191,6 +191,12 @@ pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = decoder.read_info().map_err(|e| fail(e.to_string()))?;
+    // From the header, before a byte of the image is allocated.
+    let (width, height) = (reader.info().width, reader.info().height);
+    let max = downpour_dsl::limits::MAX_TEXTURE_SIDE;
+    if width > max || height > max {
+        return Err(fail(format!("{width}x{height} texels, larger than {max} on a side, the largest texture")));
+    }
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).map_err(|e| fail(e.to_string()))?;
     let data = &buf[..info.buffer_size()];

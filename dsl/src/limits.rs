@@ -1,0 +1,15 @@
+//! The limits the tool enforces on what its inputs ask for, each with a clear error where the
+//! input asks for more: a size, a count or a thread pool beyond these is a mistake (or hostile),
+//! and allocating it would end in an abort or a machine that never finishes.
+
+/// The longest side of a render target, an output frame (`scene.resolution`, `--size`) or an
+/// effect's fixed-size target, texels: Vulkan's guaranteed minimum of `maxImageDimension2D` is
+/// 4096 and every device here supports 16384.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// The longest side of a texture file, texels, checked from its header before it is decoded
+/// (8192² RGBA is 256 MiB of host memory, with its mip chain a third more).
+pub const MAX_TEXTURE_SIDE: u32 = 8192;
+
+/// Compile and bake threads (`--jobs`).
+pub const MAX_JOBS: usize = 256;
