@@ -329,8 +329,8 @@ params = { offset = 0.0 }
 /// about twice as tall.
 #[test]
 fn a_reflection_view_mirrors_and_stretches_the_lamp() {
-    let extent_of = |stretch: f64, view: &str, pass: &str| -> (f64, u32, u32) {
-        let dir = repo().join(format!("target/test-reflection-{view}-{stretch}"));
+    let extent_with = |args: &str, view: &str, pass: &str| -> (f64, u32, u32) {
+        let dir = repo().join(format!("target/test-reflection-{view}-{}", args.replace([',', ' '], "_")));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(dir.join("effects")).unwrap();
         let scene_text = r#"[scene]
@@ -382,7 +382,7 @@ name = "draw"
 kind = "scene"
 material_pass = "{pass}"
 view = "{view}"
-args = [0.0, {stretch}]
+args = [{args}]
 writes = ["mirrored"]
 clear = {{ mirrored = [0.0, 0.0, 0.0, 0.0] }}
 
@@ -410,6 +410,9 @@ params = {{ offset = 0.0 }}
         let (top, bottom) = (*rows.first().expect("the lamp is drawn"), *rows.last().unwrap());
         (f64::from(top + bottom) / 2.0, top, bottom)
     };
+    let extent_of = |stretch: f64, view: &str, pass: &str| -> (f64, u32, u32) {
+        extent_with(&format!("0.0, {stretch}"), view, pass)
+    };
     let (direct, d_top, d_bottom) = extent_of(1.0, "camera", "main");
     let (once, r_top, r_bottom) = extent_of(1.0, "reflection", "reflection");
     let (_, s_top, s_bottom) = extent_of(2.0, "reflection", "reflection");
@@ -418,6 +421,14 @@ params = {{ offset = 0.0 }}
     assert!(direct < 64.0 && once > 64.0, "lamp rows {d_top}..{d_bottom}, mirrored {r_top}..{r_bottom}");
     let ratio = f64::from(s_bottom - s_top) / f64::from(r_bottom - r_top);
     assert!((1.4..2.6).contains(&ratio), "stretch 2 draws {s_top}..{s_bottom}, stretch 1 {r_top}..{r_bottom}");
+    // Stretched by distance (section 3.5.1): the lamp 20 m from the eye, the full stretch of 2 at
+    // 40 m, so half of it, 1.5: between the two above.
+    let (_, h_top, h_bottom) = extent_with("0.0, 2.0, 40.0", "reflection", "reflection");
+    let half = f64::from(h_bottom - h_top) / f64::from(r_bottom - r_top);
+    assert!(
+        half > 1.15 && half < ratio - 0.15,
+        "stretch 2 in full at 40 m draws the lamp at 20 m {half} times as tall"
+    );
 }
 
 /// A scene pass from the cube view: three glowing boxes around a point rendered into the six

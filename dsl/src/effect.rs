@@ -309,9 +309,11 @@ pub enum View {
     /// Straight down, orthographic over the scene's bounds in x and z: what is above each
     /// point of the ground (rain occlusion, overhead lightmaps).
     Overhead,
-    /// The camera's view, with the pass's `args = [plane, stretch]` as `frame.reflection`: a
-    /// material's `reflection` pass mirrors its geometry about the horizontal plane at that
-    /// height and stretches it vertically (the streaky reflections of a wet street).
+    /// The camera's view, with the pass's `args = [plane, stretch, distance]` as
+    /// `frame.reflection`: a material's `reflection` pass mirrors its geometry about the
+    /// horizontal plane at that height and stretches it vertically, in full from `distance`
+    /// metres from the eye on (everywhere when it is 0 or not given): the streaky reflections of
+    /// a wet street.
     Reflection,
     /// The six 90° faces of a cube from the point `args = [x, y, z]`, each into its layer of
     /// the cube targets the pass writes (an environment map).

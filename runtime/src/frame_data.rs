@@ -195,9 +195,10 @@ pub struct FrameInputs<'a> {
     pub shadow: Option<View>,
     /// The overhead view ([`overhead_view`]) every pass can look things up in.
     pub overhead: View,
-    /// `frame.reflection`: the reflector plane's height and the vertical stretch of a
-    /// reflection view (0 and 1 elsewhere).
-    pub reflection: [f32; 2],
+    /// `frame.reflection`: the reflector plane's height, the vertical stretch of a reflection
+    /// view and the distance from the eye at which the stretch is whole (0: everywhere), 0, 1
+    /// and 0 elsewhere.
+    pub reflection: [f32; 3],
 }
 
 /// The std140 offset of every member of a GLSL uniform block's text (`mat4`, `vec4`,
@@ -296,7 +297,7 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
     let [w, h] = inputs.viewport.map(|v| v.max(1) as f32);
     put("viewport", &[w, h, 1.0 / w, 1.0 / h]);
     put("hdr", &[1.0 / HDR_RANGE, HDR_RANGE, 0.0, 0.0]);
-    put("reflection", &[inputs.reflection[0], inputs.reflection[1], 0.0, 0.0]);
+    put("reflection", &[inputs.reflection[0], inputs.reflection[1], inputs.reflection[2], 0.0]);
     let texel = 1.0 / SHADOW_MAP_SIZE as f32;
     put("shadow_params", &[texel, 0.0015, 1.0 / ROTATION_TEXTURE_SIZE as f32, 1.5]);
     let points: Vec<_> = scene.lights.iter().filter(|l| l.is_dynamic_point()).take(MAX_POINT_LIGHTS).collect();

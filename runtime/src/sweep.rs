@@ -388,7 +388,7 @@ impl Fixtures {
             camera,
             shadow,
             overhead: frame_data::overhead_view((anchor - Vec3::new(1.0, 1.0, 1.0), anchor + Vec3::new(1.0, 1.0, 1.0))),
-            reflection: [0.0, 1.0],
+            reflection: [0.0, 1.0, 0.0],
         };
         let pixel = |name| Pixels { width: 1, height: 1, rgba: scene_gpu::builtin(name).unwrap_or_default().to_vec() };
         let mut builtins = HashMap::new();

@@ -26,7 +26,7 @@ impl Renderer<'_> {
             camera,
             shadow,
             overhead: frame_data::overhead_view(self.bounds),
-            reflection: [0.0, 1.0],
+            reflection: [0.0, 1.0, 0.0],
         };
         self.camera_globals.write(0, &frame_data::frame_globals(&inputs, &camera))?;
         if let Some(shadow) = &shadow {

@@ -66,7 +66,7 @@ pub(super) struct Renderer<'a> {
     /// The six faces' frame globals of each pass into a cube, with its centre and face size.
     pub(super) cube_globals: Vec<(Vec<Buffer>, Vec3, u32)>,
     /// The frame globals of each reflection view, with its plane and stretch.
-    pub(super) reflection_globals: Vec<(Buffer, [f32; 2])>,
+    pub(super) reflection_globals: Vec<(Buffer, [f32; 3])>,
     /// The target size of the passes drawn from overhead, when there are any.
     pub(super) overhead_size: Option<[u32; 2]>,
     /// The draws of each graph pass.
@@ -555,7 +555,7 @@ impl<'a> Renderer<'a> {
         let overhead_globals = ubo("overhead frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         // One globals block per reflection pass: its `args` are the plane and the stretch.
         let mut reflection_of: HashMap<usize, usize> = HashMap::new();
-        let mut reflection_globals: Vec<(Buffer, [f32; 2])> = Vec::new();
+        let mut reflection_globals: Vec<(Buffer, [f32; 3])> = Vec::new();
         for &p in &frame.order {
             let fp = &frame.passes[p];
             if let PassKind::Scene { view: View::Reflection, .. } = fp.pass.kind {
@@ -577,7 +577,7 @@ impl<'a> Renderer<'a> {
                 };
                 reflection_of.insert(p, reflection_globals.len());
                 let buffer = ubo(&format!("{} frame globals", fp.name), downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
-                reflection_globals.push((buffer, [arg(0, 0.0), arg(1, 1.0)]));
+                reflection_globals.push((buffer, [arg(0, 0.0), arg(1, 1.0), arg(2, 0.0)]));
             }
         }
         // Six globals blocks per pass into a cube: its `args` are the cube's centre.

@@ -40,7 +40,7 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     vec4 time;               // x seconds, y frame dt, z frame index
     vec4 viewport;           // xy size in pixels, zw 1 / size
     vec4 hdr;                // x scale applied before writing an HDR target (1 / range), y range
-    vec4 reflection;         // x reflector plane height, y vertical stretch
+    vec4 reflection;         // x reflector plane height, y vertical stretch, z distance of the whole stretch (0: everywhere)
     vec4 shadow_params;      // x texel size, y depth bias, z rotation texture scale, w PCF radius in texels
     ivec4 light_count;       // x number of point lights
     vec4 point_lights[16];   // [2i] xyz position, w radius; [2i + 1] rgb colour, w intensity
@@ -140,9 +140,15 @@ void main() {
     vec4 world = draw.model * vec4(v.position, 1.0);
 #if PASS == PASS_REFLECTION
     // Reflector proxy: mirrored about the reflector plane and stretched vertically so
-    // reflections streak as on wet ground.
+    // reflections streak as on wet ground, the more the farther from the eye (section 3.5.1):
+    // none at the eye, the whole stretch from frame.reflection.z metres on (everywhere at 0).
     float plane = frame.reflection.x;
-    world.y = plane - (world.y - plane) * max(frame.reflection.y, 0.0);
+    float stretch = max(frame.reflection.y, 0.0);
+    if (frame.reflection.z > 0.0) {
+        float away = length(world.xz - frame.camera_pos.xz);
+        stretch = mix(1.0, stretch, clamp(away / frame.reflection.z, 0.0, 1.0));
+    }
+    world.y = plane - (world.y - plane) * stretch;
 #endif
     gl_Position = frame.view_proj * world;
     v_world_pos = world.xyz;

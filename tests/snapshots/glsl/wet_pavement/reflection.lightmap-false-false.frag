@@ -60,7 +60,7 @@ layout(set = 0, binding = 0, std140) uniform FrameGlobals {
     vec4 time;               // x seconds, y frame dt, z frame index
     vec4 viewport;           // xy size in pixels, zw 1 / size
     vec4 hdr;                // x scale applied before writing an HDR target (1 / range), y range
-    vec4 reflection;         // x reflector plane height, y vertical stretch
+    vec4 reflection;         // x reflector plane height, y vertical stretch, z distance of the whole stretch (0: everywhere)
     vec4 shadow_params;      // x texel size, y depth bias, z rotation texture scale, w PCF radius in texels
     ivec4 light_count;       // x number of point lights
     vec4 point_lights[16];   // [2i] xyz position, w radius; [2i + 1] rgb colour, w intensity
