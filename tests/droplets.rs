@@ -285,6 +285,45 @@ fn two_runs_are_identical_and_the_glass_shows_the_drops() {
     assert!(changed * 20 > inside, "the droplets changed only {changed} of the pane's {inside} pixels");
 }
 
+/// The pane reflects the cube map of the environment effect (what is on the camera's side), and
+/// a scene without glass makes no cube map.
+#[test]
+fn the_glass_reflects_the_environment_and_a_scene_without_glass_makes_none() {
+    let scene = glass_scene();
+    let size = [96, 54];
+    let options = common::render_options(2, size);
+    let with_env = render(&scene, pack(), &options).unwrap_or_else(|e| panic!("render: {e}")).frames;
+    let mut without_env = scene.clone();
+    without_env.effects.retain(|e| e.name != "environment");
+    let without_env = render(&without_env, pack(), &options).unwrap_or_else(|e| panic!("render: {e}")).frames;
+    let (a, b) = (with_env.last().unwrap(), without_env.last().unwrap());
+    let (mut on, mut off) = (0, 0);
+    for py in 0..size[1] as usize {
+        for px in 0..size[0] as usize {
+            let d = difference(&a.pixels, &b.pixels, 4 * (py * size[0] as usize + px));
+            match on_pane(&scene, size, px, py) {
+                (true, _) => on += usize::from(d > 0),
+                (_, true) => off += usize::from(d > 0),
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(off, 0, "the environment changed pixels off the pane");
+    // The bulb behind the camera shows in the pane.
+    assert!(on > 10, "the environment changed only {on} of the pane's pixels");
+    // Without the pane nothing samples the cube map: no pass draws it, no cube is made.
+    let mut paneless = scene;
+    paneless.objects.retain(|o| o.name != "pane");
+    let library = downpour_dsl::build::load_library(&downpour_dsl::build::LibraryPaths::in_repository(&repo()))
+        .unwrap_or_else(|d| panic!("{d}"));
+    let frame = downpour_dsl::reach::resolve_frame(&paneless, &library).unwrap_or_else(|d| panic!("{d}"));
+    assert!(frame.order.iter().all(|&p| !frame.passes[p].name.starts_with("environment.")), "a cube pass runs");
+    assert!(
+        !frame.resources.iter().enumerate().any(|(i, r)| r.name == "environment_map" && frame.live(i)),
+        "the cube map is made"
+    );
+}
+
 #[test]
 fn the_drops_shadow_the_toys_behind_the_pane() {
     // Without the glass drawn, what the droplets change is the light on the toys behind it.

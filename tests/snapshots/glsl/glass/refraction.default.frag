@@ -58,11 +58,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float film; // offset 20 (float)
     float rim; // offset 24 (float)
     vec4 sky; // offset 32 (color)
-    float roughness; // offset 48 (float)
-    float highlight_glow; // offset 52 (float)
+    float reflectivity; // offset 48 (float)
+    float roughness; // offset 52 (float)
+    float highlight_glow; // offset 56 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D glass_behind;
 layout(set = 1, binding = 2) uniform sampler2D droplet_normals;
+layout(set = 1, binding = 3) uniform samplerCube environment_map;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
@@ -140,7 +142,7 @@ layout(location = 0) out vec4 out_color;
 #include "lighting.glsl"
 #include "normal_map.glsl"
 
-#line 29 "materials/glass/glass.toml"
+#line 31 "materials/glass/glass.toml"
 SurfaceOut surface(SurfaceIn s) {
     vec4 texel = texture(droplet_normals, s.uv0);
     vec3 water = droplet_texel_normal(texel);
@@ -162,7 +164,8 @@ SurfaceOut surface(SurfaceIn s) {
     float cos_v = saturate(dot(n, s.view_dir));
     float f = fresnel_schlick(cos_v, 0.04);
     Lighting lit = light_dynamic(s.world_pos, n, s.view_dir, params.roughness, gl_FragCoord.xy);
-    vec3 reflected = params.sky.rgb * f + lit.specular * f * (0.3 + 0.7 * thick);
+    vec3 around = dp_sanitize(texture(environment_map, reflect(-s.view_dir, n)).rgb / max(frame.hdr.x, 1e-6));
+    vec3 reflected = (params.sky.rgb + around * params.reflectivity) * f + lit.specular * f * (0.3 + 0.7 * thick);
     vec3 color = through * (1.0 - f) + reflected;
     float glow = saturate(stored.a * (1.0 - f) + luminance(lit.specular * f) * thick * params.highlight_glow);
     return SurfaceOut(color, glow, 1.0);

@@ -49,11 +49,13 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     float film; // offset 20 (float)
     float rim; // offset 24 (float)
     vec4 sky; // offset 32 (color)
-    float roughness; // offset 48 (float)
-    float highlight_glow; // offset 52 (float)
+    float reflectivity; // offset 48 (float)
+    float roughness; // offset 52 (float)
+    float highlight_glow; // offset 56 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D glass_behind;
 layout(set = 1, binding = 2) uniform sampler2D droplet_normals;
+layout(set = 1, binding = 3) uniform samplerCube environment_map;
 layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;
     mat4 normal_matrix;      // inverse transpose of model
