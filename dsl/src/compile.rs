@@ -139,5 +139,32 @@ fn locate(rest: &str, library: &IncludeLibrary, files: &[Arc<SourceFile>]) -> Op
             message = format!("{tail}: {tok}");
         }
     }
-    Some(Diagnostic::at(&file, start..start + len, format!("GLSL: {message}")).with_label("glslang reports this line"))
+    let d =
+        Diagnostic::at(&file, start..start + len, format!("GLSL: {message}")).with_label("glslang reports this line");
+    // A name the code cannot see that an include module defines: the module is missing from
+    // `uses` (glslang calls an unknown function "no matching overloaded function").
+    let unseen = message.contains("no matching overloaded function found") || message.contains("undeclared identifier");
+    let home = token.as_deref().filter(|_| unseen).and_then(|t| defining_module(library, t));
+    Some(match home {
+        Some(module) => d.with_hint(format!(
+            "`{}` is defined in the include module `{module}`: add \"{module}\" to the code block's `uses` (if it is there, the arguments do not match its signature)",
+            token.unwrap_or_default()
+        )),
+        None => d,
+    })
+}
+
+/// The include module whose top level defines the function or constant `name`, if one does.
+fn defining_module(library: &IncludeLibrary, name: &str) -> Option<String> {
+    let call = format!(" {name}(");
+    let constant = format!(" {name} =");
+    library.module_names().into_iter().find(|m| {
+        library.get(m).is_some_and(|module| {
+            module.file.text.lines().any(|line| {
+                line.starts_with(|c: char| c.is_ascii_alphabetic())
+                    && !line.starts_with("//")
+                    && (line.contains(&call) || (line.starts_with("const ") && line.contains(&constant)))
+            })
+        })
+    })
 }
