@@ -78,6 +78,13 @@ enum Command {
         files: Vec<PathBuf>,
         #[command(flatten)]
         library: LibraryArgs,
+        /// Check the files only, not the GLSL of their permutations (which is compiled in
+        /// process by default, through the build's cache, as `build` would).
+        #[arg(long)]
+        no_compile: bool,
+        /// Cache folder for compiled SPIR-V.
+        #[arg(long, default_value = "target/downpour/cache")]
+        cache: PathBuf,
     },
     /// Describe a shader pack.
     Inspect {
@@ -285,7 +292,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Check { files, library } => {
+        Command::Check { files, library, no_compile, cache } => {
             let paths = library.paths();
             let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
             let files: Vec<(PathBuf, String)> = if files.is_empty() {
@@ -305,7 +312,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     if c.excluded > 0 { format!(", {} excluded", c.excluded) } else { String::new() }
                 );
             }
-            println!("ok: {} files, {} permutations", files.len(), counts.total);
+            if !no_compile {
+                let plan = build::plan(lib, u64::MAX)?;
+                let cache = downpour_dsl::cache::Cache::new(cache);
+                let jobs = std::thread::available_parallelism().map_or(2, |n| n.get());
+                build::compile(&plan, Some(&cache), jobs, &|_, _| {})?;
+            }
+            let compiled = if no_compile { "not compiled" } else { "GLSL compiled" };
+            println!("ok: {} files, {} permutations, {compiled}", files.len(), counts.total);
             Ok(())
         }
         Command::Inspect { pack, json, graph, dot } => {

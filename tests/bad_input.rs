@@ -115,6 +115,31 @@ fn check_rejects_what_build_rejects_before_compiling() {
     assert!(stderr.starts_with("materials/m.toml:2:1: error: unknown key `domian` in [material]"), "{stderr}");
 }
 
+/// `downpour check` compiles the GLSL of every permutation too, so a type error in a code block
+/// is found by `check` as by `build`, at the material's line; `--no-compile` checks the files
+/// alone.
+#[test]
+fn check_compiles_the_glsl_unless_told_not_to() {
+    let case = corpus_dir("bad_input").join("glsl_error");
+    let cache = tempfile::tempdir().unwrap();
+    let check = |extra: &[&str]| {
+        Command::new(bin())
+            .args(["check", "--materials", "materials", "--includes", "../includes", "--cache"])
+            .arg(cache.path())
+            .args(extra)
+            .current_dir(&case)
+            .output()
+            .expect("run downpour")
+    };
+    let compiled = check(&[]);
+    let stderr = String::from_utf8_lossy(&compiled.stderr);
+    assert_eq!(compiled.status.code(), Some(1), "{stderr}");
+    assert!(stderr.starts_with("materials/m.toml:18:15: error: GLSL: undeclared identifier: 'wetness'"), "{stderr}");
+    let files_only = check(&["--no-compile"]);
+    assert_eq!(files_only.status.code(), Some(0), "{}", String::from_utf8_lossy(&files_only.stderr));
+    assert!(String::from_utf8_lossy(&files_only.stdout).contains("not compiled"));
+}
+
 fn build_small_pack(dir: &Path) -> std::path::PathBuf {
     let case = corpus_dir("bad_input").join("glsl_error");
     let good = dir.join("materials");
