@@ -34,7 +34,8 @@
 // outputs: struct DropletCell, struct DropletFlow, struct DropletLedger, DROPLET_*,
 //          droplet_random, droplet_friction, droplet_speed, droplet_wiper_angle,
 //          droplet_wiper_range, droplet_wiper_swept, droplet_texel_* (encoding of the normal map surfaces sample),
-//          droplet_shadow (the drops' shadows and pseudo-caustics behind the pane).
+//          droplet_shadow (the drops' shadows and pseudo-caustics behind the pane),
+//          droplet_round (the drops as round caps, for the glass).
 // units:   micrograms, metres, seconds, m/s; angles in radians.
 // range:   mass is an integer in [0, DROPLET_MAX_MASS]; speed >= 0; traversal in [0, 1);
 //          wetness in [0, 1]. droplet_speed is finite and >= 0 for any finite input and any
@@ -187,4 +188,43 @@ float droplet_shadow(sampler2D map, vec3 p, vec3 light_dir, vec3 origin, vec3 ri
     float middle = smoothstep(0.9, 1.0, droplet_texel_normal(t).z);
     float heavy = saturate((thick - threshold) / max(1.0 - threshold, 1e-3));
     return max(1.0 - saturate(strength) * thick + max(caustic, 0.0) * heavy * middle, 0.0);
+}
+
+// The water on the pane at `uv` drawn as round drops (the lattice holds one drop a cell): each
+// cell of the 3x3 around the point holds a spherical cap centred in it whose radius grows with
+// the cell's thickness (up to 0.9 cells: neighbours merge into one body) and whose height is
+// that thickness; the point takes the highest cap over it. Returns the surface's normal xy (the
+// cap's slope, scaled by `bumpiness`), its thickness and the cell's wetness, as
+// droplet_texel_encode's fields decode; a dry pane gives (0, 0, 0, 0).
+vec4 droplet_round(sampler2D map, vec2 uv, float bumpiness) {
+    ivec2 size = textureSize(map, 0);
+    vec2 at = uv * vec2(size) - 0.5;
+    ivec2 base = ivec2(floor(at + 0.5));
+    float best = 0.0;
+    vec2 slope = vec2(0.0);
+    for (int j = -1; j <= 1; ++j) {
+        for (int i = -1; i <= 1; ++i) {
+            ivec2 c = clamp(base + ivec2(i, j), ivec2(0), size - 1);
+            float thick = droplet_texel_thickness(texelFetch(map, c, 0));
+            if (thick <= 0.0) {
+                continue;
+            }
+            float radius = 0.35 + 0.55 * sqrt(thick);
+            vec2 d = (at - vec2(c)) / radius;
+            float r2 = dot(d, d);
+            if (r2 < 1.0) {
+                float h = thick * sqrt(1.0 - r2);
+                if (h > best) {
+                    best = h;
+                    // d(h)/d(at) of the cap, per cell.
+                    slope = -thick * d / (radius * max(sqrt(1.0 - r2), 0.05));
+                }
+            }
+        }
+    }
+    ivec2 here = clamp(base, ivec2(0), size - 1);
+    float wet = droplet_texel_wetness(texelFetch(map, here, 0));
+    vec2 n = -slope * bumpiness;
+    n /= sqrt(1.0 + dot(n, n));
+    return vec4(n, best, wet);
 }

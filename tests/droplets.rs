@@ -341,5 +341,5 @@ fn the_drops_shadow_the_toys_behind_the_pane() {
         darker += usize::from(a + 4 < b);
         brighter += usize::from(a > b + 4);
     }
-    assert!(darker > 20 && darker > brighter, "the drops darken {darker} pixels of the toys and brighten {brighter}");
+    assert!(darker > 8 && darker > brighter, "the drops darken {darker} pixels of the toys and brighten {brighter}");
 }

@@ -2,7 +2,7 @@
 // material droplet_gather · pass simulate · stage compute · key 42df4c2cb7eb7499
 // include math fba22c36 (2 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets f43d1b5a (4 of 11 functions)
+// include droplets b60f787c (4 of 12 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

@@ -2,7 +2,7 @@
 // material droplet_move · pass simulate · stage compute · key b3a28f20fe2b2ed1
 // include math fba22c36 (2 of 11 functions)
 // include particles bfdfc2cb (1 of 4 functions)
-// include droplets f43d1b5a (3 of 11 functions)
+// include droplets b60f787c (3 of 12 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require

@@ -2,7 +2,7 @@
 // material droplet_normals · pass simulate · stage compute · key db81b18c4e32af21
 // include math fba22c36 (4 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets f43d1b5a (1 of 11 functions)
+// include droplets b60f787c (1 of 12 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -97,10 +97,9 @@ void kernel(uvec3 id) {
     vec3 normal = normalize(vec3(-vec2(gx, gy) * params.bumpiness, 1.0));
     uint i = uint(p.y * n.x + p.x);
     float wet = i < uint(droplet_cells.length()) ? droplet_cells[i].wetness : 0.0;
-    // Drops look rounder a little wider than their cell: the thickness shown is the 3x3 mean
-    // with the cell's own weighted in.
-    float thick = (4.0 * h[4] + h[1] + h[3] + h[5] + h[7]) / 8.0;
-    imageStore(normals, p, droplet_texel_encode(normal.xy, thick, wet));
+    // The cell's own thickness: the glass draws it as a round drop (droplet_round), the
+    // surfaces behind filter it bilinearly for the drops' shadows.
+    imageStore(normals, p, droplet_texel_encode(normal.xy, h[4], wet));
 }
 
 #line 1 "downpour/compute.comp"

@@ -2,7 +2,7 @@
 // material glass · pass refraction · stage fragment · key db466638c9fe1c34
 // include math fba22c36 (6 of 11 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets f43d1b5a (3 of 11 functions)
+// include droplets b60f787c (3 of 12 functions)
 // include fresnel 88d861a2 (2 of 3 functions)
 // include hdr 942960f5 (0 of 8 functions)
 // include shadow 8398ff79 (6 of 6 functions)
@@ -60,7 +60,8 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 sky; // offset 32 (color)
     float reflectivity; // offset 48 (float)
     float roughness; // offset 52 (float)
-    float highlight_glow; // offset 56 (float)
+    float bumpiness; // offset 56 (float)
+    float highlight_glow; // offset 60 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D glass_behind;
 layout(set = 1, binding = 2) uniform sampler2D droplet_normals;
@@ -142,12 +143,13 @@ layout(location = 0) out vec4 out_color;
 #include "lighting.glsl"
 #include "normal_map.glsl"
 
-#line 31 "materials/glass/glass.toml"
+#line 32 "materials/glass/glass.toml"
 SurfaceOut surface(SurfaceIn s) {
-    vec4 texel = texture(droplet_normals, s.uv0);
-    vec3 water = droplet_texel_normal(texel);
-    float thick = droplet_texel_thickness(texel);
-    float wet = droplet_texel_wetness(texel);
+    // Each cell's water as a round drop over the cell (the map holds one texel a cell).
+    vec4 drop = droplet_round(droplet_normals, s.uv0, params.bumpiness);
+    vec3 water = vec3(drop.xy, sqrt(max(1.0 - dot(drop.xy, drop.xy), 0.0)));
+    float thick = drop.z;
+    float wet = drop.w;
     // The pane's frame: u right, v down the glass (the lattice's rows).
     mat3 frame_tbn = tangent_frame(s.normal, s.tangent);
     vec3 n = dp_safe_normalize(frame_tbn * vec3(water.xy * thick, 1.0), s.normal);

@@ -51,7 +51,8 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 sky; // offset 32 (color)
     float reflectivity; // offset 48 (float)
     float roughness; // offset 52 (float)
-    float highlight_glow; // offset 56 (float)
+    float bumpiness; // offset 56 (float)
+    float highlight_glow; // offset 60 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D glass_behind;
 layout(set = 1, binding = 2) uniform sampler2D droplet_normals;

@@ -14,7 +14,7 @@
 // include normal_map 7fd0fdbf (2 of 2 functions)
 // include wet 9f82b8e9 (1 of 5 functions)
 // include particles bfdfc2cb (0 of 4 functions)
-// include droplets f43d1b5a (3 of 11 functions)
+// include droplets b60f787c (3 of 12 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
