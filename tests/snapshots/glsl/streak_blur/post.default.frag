@@ -76,18 +76,18 @@ layout(location = 0) out vec4 out_color;
 
 #include "reflections.glsl"
 
-#line 19 "materials/reflections/streak_blur.toml"
+#line 21 "materials/reflections/streak_blur.toml"
 vec4 fullscreen(FullscreenIn f) {
     float texel = 1.0 / float(textureSize(source, 0).y);
     int taps = clamp(params.taps, 0, REFLECTION_MAX_TAPS);
     vec3 sum = vec3(0.0);
     float total = 0.0;
-    for (int i = -REFLECTION_MAX_TAPS; i <= REFLECTION_MAX_TAPS; ++i) {
-        if (abs(i) <= taps) {
-            float w = reflection_streak_weight(i, params.spacing, params.sigma);
-            sum += w * texture(source, f.uv + vec2(0.0, float(i) * params.spacing * texel)).rgb;
-            total += w;
-        }
+    // Bounded by the taps asked for: a fixed loop with the extras skipped costs every tap on a
+    // GPU that runs both sides of the branch.
+    for (int i = -taps; i <= taps; ++i) {
+        float w = reflection_streak_weight(i, params.spacing, params.sigma);
+        sum += w * texture(source, f.uv + vec2(0.0, float(i) * params.spacing * texel)).rgb;
+        total += w;
     }
     return vec4(sum / max(total, 1e-6), 1.0);
 }
