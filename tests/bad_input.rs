@@ -140,6 +140,39 @@ fn check_compiles_the_glsl_unless_told_not_to() {
     assert!(String::from_utf8_lossy(&files_only.stdout).contains("not compiled"));
 }
 
+/// An include that is a symbolic link to a file outside the include library is refused, and
+/// nothing of that file is read into the diagnostic.
+#[cfg(unix)]
+#[test]
+fn an_include_linking_outside_the_library_is_refused_unread() {
+    let dir = tempfile::tempdir().unwrap();
+    let outside = dir.path().join("secret.glsl");
+    fs::write(&outside, "// the secret first line\nfloat secret() { return 1.0; }\n").unwrap();
+    let includes = dir.path().join("includes");
+    fs::create_dir_all(&includes).unwrap();
+    for f in ["fog.glsl", "math.glsl"] {
+        fs::copy(corpus_dir("bad_input").join("includes").join(f), includes.join(f)).unwrap();
+    }
+    std::os::unix::fs::symlink(&outside, includes.join("evil.glsl")).unwrap();
+    let materials = dir.path().join("materials");
+    fs::create_dir_all(&materials).unwrap();
+    let text = fs::read_to_string(corpus_dir("bad_input").join("glsl_error/materials/m.toml")).unwrap();
+    fs::write(materials.join("m.toml"), text.replace("o.alpha = wetness;", "o.alpha = 1.0;")).unwrap();
+    let output = Command::new(bin())
+        .args(["build", "--no-cache", "--materials", "materials", "--includes", "includes", "--out", "p.pack"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("includes/evil.glsl: error: include is a link to a file outside the include library"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("secret"), "the diagnostic shows the outside file: {stderr}");
+    assert!(!dir.path().join("p.pack").exists());
+}
+
 fn build_small_pack(dir: &Path) -> std::path::PathBuf {
     let case = corpus_dir("bad_input").join("glsl_error");
     let good = dir.join("materials");

@@ -45,10 +45,27 @@ impl IncludeLibrary {
         files.sort();
         let mut diags = Diagnostics::default();
         let mut modules = BTreeMap::new();
+        let root = fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
         for rel in files {
             let rel_text = rel.to_string_lossy().replace('\\', "/");
             let display = format!("{}/{}", prefix.trim_end_matches('/'), rel_text);
             let path = dir.join(&rel);
+            // One path policy: what the library reads is inside it, symbolic links resolved, and
+            // a regular file; nothing of a file outside is read, let alone shown.
+            match fs::canonicalize(&path) {
+                Ok(real) if !real.starts_with(&root) => {
+                    diags.push(
+                        Diagnostic::in_file(&display, &path, "include is a link to a file outside the include library")
+                            .with_hint("an include module is a file of the library's folder; copy the file in instead of linking to it"),
+                    );
+                    continue;
+                }
+                Ok(real) if !real.is_file() => {
+                    diags.push(Diagnostic::in_file(&display, &path, "include is not a regular file"));
+                    continue;
+                }
+                _ => {}
+            }
             let bytes = match fs::read(&path) {
                 Ok(b) => b,
                 Err(e) => {
