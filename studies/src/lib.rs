@@ -10,8 +10,11 @@
 //!   tunnelling.
 //! - [`droplets`]: the drops running down a pane of glass: the lattice step mirrored on the
 //!   CPU, its mass conservation, its step size and stiff friction.
+//! - [`reflections`]: the streaky reflections' vertical blur against the Gaussian of the same
+//!   variance, and the half-size reflection buffer against a full-size one.
 
 pub mod droplets;
 pub mod rain;
+pub mod reflections;
 pub mod report;
 pub mod water;

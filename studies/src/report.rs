@@ -5,7 +5,9 @@
 //! benchmark ([`crate::water::report`]), the HDR encodings and the fog (CPU only), then the
 //! raindrops' fall integrators, linear against quadratic drag, the cost of one drop-update and
 //! collision tunnelling ([`crate::rain::report`]), then the droplets on glass: the lattice's step
-//! size, mass drift and stiff friction ([`crate::droplets::report`], on the CPU). The markdown and its PNGs are regenerated
+//! size, mass drift and stiff friction ([`crate::droplets::report`], on the CPU), then the
+//! reflections' streak against the Gaussian and the half-size buffer against a full-size one
+//! ([`crate::reflections::report`], the reflection scene rendered). The markdown and its PNGs are regenerated
 //! together by one command, quoted in the report; the markdown is written atomically (a
 //! temporary file, then a rename).
 
@@ -43,6 +45,9 @@ pub enum ReportError {
     /// A study's kernel was asked for something it does not do.
     #[error(transparent)]
     Kernel(KernelError),
+    /// A study's scene did not render.
+    #[error(transparent)]
+    Render(#[from] downpour_runtime::render::RenderError),
     #[error("writing {path}: {source}")]
     Io { path: String, source: std::io::Error },
 }
@@ -82,6 +87,7 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
     crate::water::report::write_encoding_sections(&mut md, out, command)?;
     crate::rain::report::write_sections(&mut md, out, &device, &includes, command)?;
     crate::droplets::report::write_sections(&mut md, out, &device, &options.pack, command)?;
+    crate::reflections::report::write_sections(&mut md, out, &device, &options.includes, command)?;
 
     let path = out.join("accuracy.md");
     let tmp = out.join(".accuracy.md.tmp");
