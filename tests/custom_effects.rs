@@ -450,14 +450,14 @@ fn a_cube_view_renders_the_six_faces_around_a_point() {
     let scene_text = format!(
         "[scene]\nname = \"cube\"\nresolution = [128, 16]\nframes = 1\nlibrary = [\"effects\"]\n\n[camera]\nfov = 50\n\n\
          [[camera.keys]]\ntime = 0.0\nposition = [0.0, 1.0, -8.0]\ntarget = [0.0, 1.0, 0.0]\n\n{}{}{}\
-         [effects.street]\nshadows = false\n\n[effects.tonemap]\n\n[effects.environment]\n",
+         [effects.street]\nshadows = false\n\n[effects.tonemap]\n\n[effects.surroundings]\n",
         box_object("red", [3.0, 1.0, 0.5], [1.0, 0.0, 0.0]),
         box_object("green", [0.5, 3.0, 0.5], [0.0, 1.0, 0.0]),
         box_object("blue", [0.0, 0.5, -3.0], [0.0, 0.0, 1.0]),
     );
     std::fs::write(dir.join("scene.toml"), scene_text).unwrap();
     std::fs::write(
-        dir.join("effects/environment.effect.toml"),
+        dir.join("effects/surroundings.effect.toml"),
         r#"[effect]
 description = "The surroundings of a point in a cube map, looked up in four directions"
 stage = "display"
