@@ -1,7 +1,8 @@
 //! Golden images: the committed test scenes (`scenes/test_plane`, `scenes/test_shadow`,
 //! `scenes/test_lightning`, and `scenes/rain` and the ToyShop corner `scenes/toyshop` after a
 //! warm-up of [`WARM_UP`] frames, the rain at its steady state, and the pane of `scenes/glass`
-//! after [`GLASS_WARM_UP`], and the streaky reflections of `scenes/toyshop/reflections.toml`) and a street corner built in
+//! after [`GLASS_WARM_UP`], the corner's shop window up close, and the streaky reflections of
+//! `scenes/toyshop/reflections.toml`) and a street corner built in
 //! code (fog, glow, a directional shadow, and the same corner without post-processing)
 //! rendered at 256×144 on the validating device and compared with the PNGs committed under
 //! `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning` measured
@@ -200,6 +201,13 @@ fn goldens_match() {
     let mut scenes: Vec<Scene> =
         ["test_plane", "test_shadow", "test_lightning", "rain", "glass", "toyshop"].map(committed_scene).into();
     scenes.push(committed_scene_file("toyshop/reflections.toml"));
+    // The corner's shop window up close: the drops on its glass, the toys behind it in their
+    // shadows, the street in its reflection.
+    let mut window = committed_scene("toyshop");
+    window.name = "toyshop_window".to_owned();
+    window.camera.keys =
+        vec![downpour_dsl::scene::CameraKey { time: 0.0, position: [0.3, 1.5, 4.2], target: [0.0, 1.3, 7.5] }];
+    scenes.push(window);
     // What the committed scenes leave out: fog, glow, a directional shadow light and a point
     // light on wet brick; and the same corner with no post-processing at all.
     scenes.push(support::street_scene(dir.path(), "street"));
