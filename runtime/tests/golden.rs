@@ -285,28 +285,14 @@ fn flip_fails_a_changed_rain_frame() {
     eprintln!("toyshop without splashes: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
     assert!(mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99, "splashes make no difference FLIP sees");
 
-    // The glass with its pane dry (no droplets effect): FLIP sees the drops.
-    // The reflection scene without its reflections: FLIP sees them.
-    let dry = {
-        let mut s = committed_scene_file("toyshop/reflections.toml");
-        s.effects.retain(|e| e.name != "reflections");
-        s
+    // A scene without the effect a golden is for, at the golden's frame: FLIP sees the effect.
+    let fails_without = |golden_name: &str, mut scene: Scene, effect: &str, frames: u32, tolerance: Tolerance| {
+        scene.effects.retain(|e| e.name != effect);
+        let frames = render_frames(&pack, &scene, frames);
+        let (mean, p99) = flip(&golden(golden_name), frames.last().unwrap());
+        eprintln!("{golden_name} without {effect}: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
+        assert!(mean > tolerance.flip_mean || p99 > tolerance.flip_p99, "{effect} make no difference FLIP sees");
     };
-    let frames = render_frames(&pack, &dry, 1);
-    let (mean, p99) = flip(&golden("reflections"), frames.last().unwrap());
-    eprintln!("reflections without reflections: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
-    assert!(
-        mean > DEFAULT_TOLERANCE.flip_mean || p99 > DEFAULT_TOLERANCE.flip_p99,
-        "the reflections make no difference FLIP sees"
-    );
-
-    let mut dry = committed_scene("glass");
-    dry.effects.retain(|e| e.name != "droplets");
-    let frames = render_frames(&pack, &dry, 1);
-    let (mean, p99) = flip(&golden("glass"), frames.last().unwrap());
-    eprintln!("glass without droplets: FLIP mean {mean:.5}, 99th percentile {p99:.4}");
-    assert!(
-        mean > RAIN_TOLERANCE.flip_mean || p99 > RAIN_TOLERANCE.flip_p99,
-        "the droplets make no difference FLIP sees"
-    );
+    fails_without("reflections", committed_scene_file("toyshop/reflections.toml"), "reflections", 1, DEFAULT_TOLERANCE);
+    fails_without("glass", committed_scene("glass"), "droplets", GLASS_WARM_UP, RAIN_TOLERANCE);
 }
