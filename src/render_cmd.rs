@@ -207,6 +207,9 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         if args.validate { format!("{} validation messages", r.validation_messages) } else { "validation off".into() },
         args.out.display()
     );
+    for warning in r.warnings() {
+        eprintln!("warning: {warning}");
+    }
     if args.validate && r.validation_messages > 0 {
         return Err(Failure::Internal(anyhow::anyhow!(
             "the validation layer reported {} messages:\n{}",

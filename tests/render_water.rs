@@ -2,7 +2,8 @@
 //! stable at the scene's frame rate (leapfrog past the substep cap, explicit Euler without
 //! `allow_euler`) exit 1 before the first frame with `r`, the limit and the growth per step,
 //! pointing at the `[water]` table; settings that need substeps render, and `report.json`
-//! says how many.
+//! says how many; an `allow_euler` run that grows renders with a warning on stderr and in the
+//! report.
 
 mod common;
 
@@ -73,7 +74,12 @@ fn unstable_water_is_refused_with_the_stability_number() {
     assert_refused(
         &render(&scene, &out),
         &out,
-        &["explicit Euler is unstable", "r = c·dt/dx = 0.4167", "stable limit r <= 0", "growth 1."],
+        &[
+            "explicit Euler is refused unless `allow_euler = true`",
+            "r = c·dt/dx = 0.4167",
+            "even 64 substeps give r = 0.0065 (growth 1.000000 per step), above 0.9 x its stable limit \
+             sqrt(damping·dt / 8) = 0.0072",
+        ],
     );
 }
 
@@ -105,4 +111,37 @@ fn water_that_needs_substeps_renders_and_reports_them() {
     let markdown = fs::read_to_string(out.join("report.md")).expect("report.md");
     assert!(markdown.contains(&format!("{} substeps per frame", expected.substeps)), "{markdown}");
     assert_eq!(report["validation_messages"].as_u64(), Some(0));
+}
+
+#[test]
+fn an_allowed_euler_run_that_grows_is_flagged_on_stderr_and_in_the_report() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("out");
+    // Undamped explicit Euler: some mode grows at every substep; `allow_euler` runs it anyway.
+    let scene = water_scene(
+        dir.path(),
+        "integrator = \"euler\"\nsize = 32\nwave_speed = 0.5\nspacing = 0.04\ndamping = 0\nallow_euler = true",
+    );
+    let output = render(&scene, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "exit {:?}:\n{stderr}", output.status.code());
+    assert!(
+        stderr.contains("warning: water: the [water] lattice is unstable and runs only because `allow_euler = true`"),
+        "{stderr}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("report.json")).expect("report.json")).expect("JSON");
+    let effect = report["effects"].as_array().unwrap().iter().find(|e| e["name"] == "water").unwrap().clone();
+    let check = &effect["checks"][0];
+    assert_eq!(check["figures"]["unstable"].as_bool(), Some(true), "{check}");
+    assert_eq!(check["warnings"].as_array().map(Vec::len), Some(1), "{check}");
+    let markdown = fs::read_to_string(out.join("report.md")).expect("report.md");
+    assert!(markdown.contains("(UNSTABLE: allow_euler)") && markdown.contains("**Warning**"), "{markdown}");
+
+    // A stable lattice warns of nothing.
+    let out = dir.path().join("out_stable");
+    let scene = water_scene(dir.path(), "integrator = \"leapfrog\"\nsize = 32");
+    let output = render(&scene, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success() && !stderr.contains("warning:"), "{stderr}");
 }

@@ -15,7 +15,7 @@
 
 use crate::diagnostic::Diagnostic;
 use crate::scene::{Integrator, Scene, Water};
-use crate::stability::{plan_substeps, StepPlan, StepRequest};
+use crate::stability::{plan_substeps, StabilityError, StepPlan, StepRequest};
 
 /// The parameters `wave_equation` sets (bools are 0 or 1).
 pub const WAVE_EQUATION_OUTPUTS: &[&str] = &[
@@ -60,6 +60,7 @@ pub fn frame_rate(scene: &Scene) -> f32 {
 pub fn wave_request(water: &Water, rate: f32) -> StepRequest {
     StepRequest {
         jacobi_iterations: water.jacobi_sweeps,
+        jacobi_tolerance: f64::from(water.jacobi_tolerance),
         allow_unstable_euler: water.allow_euler,
         ..StepRequest::new(
             water.integrator,
@@ -71,24 +72,66 @@ pub fn wave_request(water: &Water, rate: f32) -> StepRequest {
     }
 }
 
+/// The most lattice-cell updates one frame's ripples may take: at about 0.13·10⁹ a second on
+/// lavapipe (2 cores) that is two seconds, well inside the runtime's wait for a frame, and a
+/// millisecond-scale share of a discrete GPU's frame. Beyond it a valid-looking scene would hang
+/// the device or time out; it is refused up-front with what it would cost.
+pub const MAX_RIPPLE_CELL_UPDATES: u64 = 1 << 28;
+
+/// The lattice-cell updates of one frame: cells × substeps × dispatches per substep (one for an
+/// explicit integrator; right-hand side, sweeps and finish for Crank–Nicolson).
+pub fn ripple_cell_updates(water: &Water, plan: &StepPlan) -> u64 {
+    let dispatches = match plan.integrator {
+        Integrator::CrankNicolson => u64::from(plan.jacobi_iterations) + 2,
+        _ => 1,
+    };
+    u64::from(water.size).pow(2) * u64::from(plan.substeps) * dispatches
+}
+
 /// The scene's lattice settings (the defaults when it has no `[water]` table), its request and
 /// plan, or the refusal at the `[water]` table.
 pub fn wave_plan(scene: &Scene) -> Result<(Water, StepRequest, StepPlan), Diagnostic> {
     let water = scene.water.clone().unwrap_or_default();
     let rate = frame_rate(scene);
     let request = wave_request(&water, rate);
-    match plan_substeps(&request) {
-        Ok(plan) => Ok((water, request, plan)),
-        Err(e) => Err(Diagnostic::at(
+    let refuse = |message: String, hint: &str| {
+        Diagnostic::at(
             &scene.file,
             water.span.clone(),
-            format!("the scene's [water] cannot run at {rate} frames per second: {e}"),
+            format!("the scene's [water] cannot run at {rate} frames per second: {message}"),
         )
-        .with_hint(
-            "lower `wave_speed`, raise `spacing` or `scene.rate`, or use `crank_nicolson`; \
-             the runtime never runs an unstable lattice",
-        )),
+        .with_hint(hint)
+    };
+    let plan = plan_substeps(&request).map_err(|e| {
+        let hint = match e {
+            StabilityError::Unconverged { .. } => {
+                "raise `jacobi_sweeps` (or `jacobi_tolerance`), lower `wave_speed`, raise `spacing` or \
+                 `scene.rate`, or use an explicit integrator; the runtime never runs an unconverged solve"
+            }
+            StabilityError::EulerRefused { .. } => {
+                "use `leapfrog`, `symplectic_euler` or `crank_nicolson`, or set `allow_euler = true` to see it run"
+            }
+            _ => {
+                "lower `wave_speed`, raise `spacing` or `scene.rate`, or use `crank_nicolson`; \
+                 the runtime never runs an unstable lattice"
+            }
+        };
+        refuse(e.to_string(), hint)
+    })?;
+    let updates = ripple_cell_updates(&water, &plan);
+    if updates > MAX_RIPPLE_CELL_UPDATES {
+        let per_substep = updates / (u64::from(water.size).pow(2) * u64::from(plan.substeps.max(1)));
+        return Err(refuse(
+            format!(
+                "its ripples would take {updates} lattice-cell updates a frame ({}² cells × {} substeps × {per_substep} \
+                 dispatches), above the limit of {MAX_RIPPLE_CELL_UPDATES} a frame",
+                water.size, plan.substeps
+            ),
+            "use fewer cells (`size`), fewer `jacobi_sweeps`, or an explicit integrator at more substeps; the limit keeps \
+             one frame's ripples to seconds on a CPU device and inside a GPU's wait for a frame",
+        ));
     }
+    Ok((water, request, plan))
 }
 
 /// What a check found, for the render report: one line for people and the same figures as JSON.
@@ -97,6 +140,9 @@ pub struct CheckSummary {
     pub check: String,
     pub text: String,
     pub figures: serde_json::Value,
+    /// What the user must hear although the check passed (an `allow_euler` lattice that grows):
+    /// in the report and on stderr.
+    pub warnings: Vec<String>,
 }
 
 /// A check that passed: the values of the parameters it sets, by name, and its summary.
@@ -114,17 +160,34 @@ pub fn run(check: &str, scene: &Scene) -> Result<CheckOutcome, Diagnostic> {
             let rate = f64::from(frame_rate(scene));
             let is = |i: Integrator| f64::from(u8::from(water.integrator == i));
             let limit = plan.limit.map_or("none: checked numerically".to_owned(), |l| format!("{l:.4}"));
+            let mut warnings = Vec::new();
+            if plan.grows() {
+                let per_second = plan.growth.powf(f64::from(plan.substeps) * rate);
+                warnings.push(format!(
+                    "the [water] lattice is unstable and runs only because `allow_euler = true`: {} grows by {:.6} per \
+                     substep, ×{} a second in its fastest mode; its heights will overflow",
+                    plan.integrator,
+                    plan.growth,
+                    if per_second.is_finite() { format!("{per_second:.3e}") } else { "more than 1e308".to_owned() }
+                ));
+            }
+            let solve = if plan.integrator == Integrator::CrankNicolson {
+                format!(", Jacobi residual {:.1e} in {} sweeps", plan.residual, plan.jacobi_iterations)
+            } else {
+                String::new()
+            };
             let summary = CheckSummary {
                 check: check.to_owned(),
                 text: format!(
                     "{} on {}² cells, frame r = c·dt/dx = {:.4}, {} substeps per frame at r = {:.4} (limit {limit}), \
-                     growth {:.6} per substep",
+                     growth {:.6} per substep{solve}{}",
                     plan.integrator,
                     water.size,
                     request.courant(),
                     plan.substeps,
                     plan.r,
                     plan.growth,
+                    if plan.grows() { " (UNSTABLE: allow_euler)" } else { "" },
                 ),
                 figures: serde_json::json!({
                     "integrator": plan.integrator.to_string(),
@@ -135,7 +198,11 @@ pub fn run(check: &str, scene: &Scene) -> Result<CheckOutcome, Diagnostic> {
                     "growth": plan.growth,
                     "substeps_per_frame": plan.substeps,
                     "sub_dt": plan.sub_dt,
+                    "jacobi_residual": plan.residual,
+                    "cell_updates_per_frame": ripple_cell_updates(&water, &plan),
+                    "unstable": plan.grows(),
                 }),
+                warnings,
             };
             let values = vec![
                 ("lattice_size", f64::from(water.size)),
@@ -166,12 +233,18 @@ pub fn run(check: &str, scene: &Scene) -> Result<CheckOutcome, Diagnostic> {
                     format!("{} reflectors: {}", names.len(), names.join(", "))
                 },
                 figures: serde_json::json!({ "reflectors": names }),
+                warnings: Vec::new(),
             };
             Ok(CheckOutcome { values: vec![("reflectors", f64::from(u8::from(!names.is_empty())))], summary })
         }
         _ => Ok(CheckOutcome {
             values: Vec::new(),
-            summary: CheckSummary { check: check.to_owned(), text: String::new(), figures: serde_json::Value::Null },
+            summary: CheckSummary {
+                check: check.to_owned(),
+                text: String::new(),
+                figures: serde_json::Value::Null,
+                warnings: Vec::new(),
+            },
         }),
     }
 }

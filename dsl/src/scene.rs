@@ -336,6 +336,9 @@ pub struct Water {
     pub damping: f32,
     /// Jacobi sweeps per Crank–Nicolson substep.
     pub jacobi_sweeps: u32,
+    /// The largest share of its first iterate's error a Crank–Nicolson substep's solve may
+    /// leave (`stability::jacobi_residual`); the planner substeps or refuses above it.
+    pub jacobi_tolerance: f32,
     /// Run explicit Euler although it is unstable (to show what goes wrong).
     pub allow_euler: bool,
     /// Raindrops falling on the lattice per second.
@@ -356,6 +359,7 @@ impl Default for Water {
             wave_speed: 0.6,
             damping: 0.8,
             jacobi_sweeps: 24,
+            jacobi_tolerance: crate::stability::DEFAULT_JACOBI_TOLERANCE as f32,
             allow_euler: false,
             drops_per_second: 60.0,
             drop_mass: 0.004,

@@ -7,18 +7,32 @@
 //! `r = c·dt/dx` and `a = damping·dt`. The growth factor of a configuration is the largest
 //! spectral radius over the lattice's wavenumbers: above 1 some mode grows every step.
 //!
+//! Damping enters every scheme in a centred, time-symmetric form, so that damped runs keep the
+//! scheme's order (second for all but Euler):
+//! - `symplectic_euler` and `leapfrog` (one scheme on two states) take the velocity equation's
+//!   damping exactly over the step, split symmetrically around the wave kick (Strang): with
+//!   `E = e^{-a}` and `h = e^{-a/2}`, `u' = E u + h r² lap z`, `z' = z + u'` (`u = dt·v`), i.e.
+//!   `e^{a/2} z' - 2 cosh(a/2) z + e^{-a/2} z_prev = r² lap z`, which is symmetric in time. The
+//!   damping factor is exact and positive at any `a`, so stiff damping never flips a sign.
+//! - `crank_nicolson` is the same split around the undamped trapezoidal step: the velocity is
+//!   damped by `h` before and after it.
+//! - `euler` stays the textbook explicit scheme (first order, `v' = v + dt (k lap z - damping v)`),
+//!   the reference of what goes wrong.
+//!
 //! Closed forms (derived in the matrices below and checked against them in the tests):
-//! - `euler`: undamped, `|λ|² = 1 + r²·mu`, above 1 for every mode but the uniform one: unstable
-//!   at every time step.
-//! - `symplectic_euler` and `leapfrog` (one scheme on two states, damping implicit): stable
-//!   for `r² ≤ (2 + a) / 4`, i.e. `r ≤ 1/√2` undamped.
-//! - `crank_nicolson` solved exactly: growth 1 at any `r` without damping. The runtime solves
-//!   it with a fixed number of Jacobi sweeps, which is a different scheme: its matrix is built
-//!   with the sweeps and checked numerically, never assumed stable.
+//! - `euler`: `|λ|² = det = 1 - a + r²·mu`; stable exactly when `8 r² <= a <= 2`, so never
+//!   without damping, and with damping only at small substeps.
+//! - `symplectic_euler` and `leapfrog`: stable for `r² <= cosh(a/2) / 2`, i.e. `r <= 1/√2`
+//!   undamped.
+//! - `crank_nicolson` solved exactly: growth `e^{-a/2}`-bounded, 1 at any `r` without damping.
+//!   The runtime solves it with a fixed number of Jacobi sweeps, which is a different scheme:
+//!   its matrix is built with the sweeps and checked numerically, never assumed stable, and the
+//!   solve must also converge: the sweeps shrink the worst mode's error by `r²/(1 + r²)` each
+//!   ([`jacobi_residual`]), which must fall below the request's tolerance.
 //!
 //! [`plan_substeps`] turns a frame's time step into a number of equal substeps that keeps every
-//! mode inside the stable region with a margin, or returns a [`StabilityError`] that names `r`,
-//! the limit and the growth per step.
+//! mode inside the stable region with a margin (and a Crank–Nicolson solve converged), or
+//! returns a [`StabilityError`] that names `r`, the limit, the growth per step and what failed.
 
 /// The ripple integrators, as the `integrator` axis of `water_ripples` names them (defined
 /// beside the scene's `[water]` settings, so compiler and runtime share it).
@@ -70,32 +84,52 @@ pub fn amplification_matrix(config: &StepConfig, mu: f64) -> [[f64; 2]; 2] {
     let StepConfig { r, a, .. } = *config;
     let r2 = r * r;
     let s = r2 * mu;
+    // The exact damping of the velocity over a whole substep and over half of one.
+    let (e, h) = ((-a).exp(), (-0.5 * a).exp());
     match config.integrator {
         Integrator::Euler => [[1.0, 1.0], [-s, 1.0 - a]],
-        Integrator::SymplecticEuler => {
-            let b = 1.0 / (1.0 + a);
-            [[1.0 - s * b, b], [-s * b, b]]
-        }
-        Integrator::Leapfrog => {
-            let b = 1.0 / (1.0 + a);
-            [[1.0 + (1.0 - s) * b, -b], [1.0, 0.0]]
-        }
+        // u' = E u - h s z, z' = z + u'.
+        Integrator::SymplecticEuler => [[1.0 - h * s, e], [-h * s, e]],
+        // z' = z + E (z - z_prev) - h s z.
+        Integrator::Leapfrog => [[1.0 + e - h * s, -e], [1.0, 0.0]],
         Integrator::CrankNicolson => {
-            // (1 + a + s/4) z' = (1 + a - s/4) z + (1 + a/2) u, with u = dt·v; Jacobi from the
-            // damping-only guess z + u (1 + a/2) / (1 + a), with diagonal 1 + a + r² and the
-            // neighbours' share r² - s/4 of the mode. Velocity from u' = 2 (z' - z) - u: with an
-            // unconverged solve this stays neutral, where u' from the velocity equation (which
-            // applies the Laplacian to z') amplifies the solve's error by s and diverges.
-            let exact = 1.0 + a + s / 4.0;
-            let diag = 1.0 + a + r2;
-            let q = ((r2 - s / 4.0) / diag).powi(config.jacobi_iterations.min(i32::MAX as u32) as i32);
-            let guess = [1.0, (1.0 + 0.5 * a) / (1.0 + a)];
-            let solved = [(1.0 + a - s / 4.0) / exact, (1.0 + 0.5 * a) / exact];
-            let z = [q * guess[0] + (1.0 - q) * solved[0], q * guess[1] + (1.0 - q) * solved[1]];
-            // u' = 2 (z' - z) - u. (The GPU iterates on the increment z' - z, which is the same
-            // iteration in exact arithmetic and avoids cancelling z' against z in f32.)
-            [z, [2.0 * (z[0] - 1.0), 2.0 * z[1] - 1.0]]
+            // Damping split around the undamped solve: u_h = h u, then (1 + s/4) z' =
+            // (1 - s/4) z + u_h solved by Jacobi from the guess z + u_h, with diagonal 1 + r² and
+            // the neighbours' share r² - s/4 of the mode; u' = h (2 (z' - z) - u_h). The velocity
+            // from the increment stays neutral with an unconverged solve, where u' from the
+            // velocity equation (the Laplacian of an unconverged z') amplifies its error by s.
+            let exact = 1.0 + s / 4.0;
+            let q = ((r2 - s / 4.0) / (1.0 + r2)).powi(config.jacobi_iterations.min(i32::MAX as u32) as i32);
+            let solved = [(1.0 - s / 4.0) / exact, 1.0 / exact];
+            // z' in terms of (z, u_h); the GPU iterates on the increment z' - z, the same
+            // iteration in exact arithmetic without cancelling z' against z in f32.
+            let z = [q + (1.0 - q) * solved[0], q + (1.0 - q) * solved[1]];
+            [[z[0], h * z[1]], [h * 2.0 * (z[0] - 1.0), h * h * (2.0 * z[1] - 1.0)]]
         }
+    }
+}
+
+/// The fraction of the first iterate's error a Crank–Nicolson solve of `sweeps` Jacobi sweeps
+/// leaves in its slowest-converging mode at `r = c·dt/dx`: each sweep multiplies the error of
+/// the mode with Laplacian eigenvalue `-mu` by `r² (1 - mu/4) / (1 + r²)`, largest in size,
+/// `r² / (1 + r²)`, for the smoothest and the checkerboard modes. At `r = 0.5` one sweep removes
+/// 80% of the error; at `r = 4000` it removes 6·10⁻⁸ of it.
+pub fn jacobi_residual(r: f64, sweeps: u32) -> f64 {
+    let r2 = r * r;
+    (r2 / (1.0 + r2)).powf(f64::from(sweeps))
+}
+
+/// The Jacobi sweeps a Crank–Nicolson substep at `r` needs for [`jacobi_residual`] to reach
+/// `tolerance` (in `(0, 1)`), saturating at `u32::MAX`.
+pub fn jacobi_sweeps_needed(r: f64, tolerance: f64) -> u32 {
+    let r2 = r * r;
+    // ln(r² / (1 + r²)) = -ln(1 + 1/r²), accurate for large r where the ratio rounds to 1.
+    let per_sweep = (1.0 / r2).ln_1p();
+    let needed = (-tolerance.ln() / per_sweep).ceil();
+    if needed.is_finite() && needed < f64::from(u32::MAX) {
+        needed.max(0.0) as u32
+    } else {
+        u32::MAX
     }
 }
 
@@ -134,16 +168,18 @@ pub fn growth_any_lattice(config: &StepConfig) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The largest stable `r` of an integrator in closed form, where there is one: `None` for
-/// unconditionally stable schemes, `Some(0.0)` for undamped Euler.
+/// The largest stable `r` of an integrator in closed form at damping `a = damping·dt` per
+/// substep, where there is one: `None` for Crank–Nicolson, whose Jacobi solve has no closed
+/// form and is checked numerically.
 ///
-/// Damped Euler is stable for small `r` (`|λ|² = 1 - a + s` needs `s <= a`) and Crank–Nicolson
-/// with a finite number of Jacobi sweeps has no closed form: both are checked numerically.
+/// Explicit Euler is stable exactly when `8 r² <= a <= 2`: the limit is `sqrt(a/8)`, 0 without
+/// damping, and 0 (nothing is stable) for `a > 2`.
 pub fn closed_form_limit(integrator: Integrator, a: f64) -> Option<f64> {
     match integrator {
-        Integrator::Euler if a <= 0.0 => Some(0.0),
-        Integrator::SymplecticEuler | Integrator::Leapfrog => Some(((2.0 + a) / 4.0).sqrt()),
-        Integrator::Euler | Integrator::CrankNicolson => None,
+        Integrator::Euler if a <= 2.0 => Some((a.max(0.0) / 8.0).sqrt()),
+        Integrator::Euler => Some(0.0),
+        Integrator::SymplecticEuler | Integrator::Leapfrog => Some(((0.5 * a).cosh() / 2.0).sqrt()),
+        Integrator::CrankNicolson => None,
     }
 }
 
@@ -160,16 +196,22 @@ pub struct StepRequest {
     /// Velocity damping per second.
     pub damping: f64,
     pub jacobi_iterations: u32,
+    /// The largest [`jacobi_residual`] a Crank–Nicolson substep may leave.
+    pub jacobi_tolerance: f64,
     /// The fraction of the stability limit a substep may use (e.g. 0.9).
     pub margin: f64,
     pub max_substeps: u32,
-    /// Run `euler` even though it is unstable (only to show what goes wrong).
+    /// Run `euler` although the planner refuses it (only to show what goes wrong).
     pub allow_unstable_euler: bool,
 }
 
+/// The default [`StepRequest::jacobi_tolerance`]: a substep's solve leaves at most 1% of its first
+/// iterate's error (24 sweeps reach it up to `r ≈ 2.17`).
+pub const DEFAULT_JACOBI_TOLERANCE: f64 = 1e-2;
+
 impl StepRequest {
-    /// A request with the defaults: margin 0.9, at most 64 substeps, 24 Jacobi sweeps, Euler
-    /// refused.
+    /// A request with the defaults: margin 0.9, at most 64 substeps, 24 Jacobi sweeps to a
+    /// residual of 1%, Euler refused.
     pub fn new(integrator: Integrator, wave_speed: f64, spacing: f64, dt: f64, damping: f64) -> Self {
         Self {
             integrator,
@@ -178,6 +220,7 @@ impl StepRequest {
             dt,
             damping,
             jacobi_iterations: 24,
+            jacobi_tolerance: DEFAULT_JACOBI_TOLERANCE,
             margin: 0.9,
             max_substeps: 64,
             allow_unstable_euler: false,
@@ -205,6 +248,8 @@ pub struct StepPlan {
     /// The growth factor per substep over every wavenumber.
     pub growth: f64,
     pub jacobi_iterations: u32,
+    /// Crank–Nicolson: the [`jacobi_residual`] of a substep's solve (0 for the other schemes).
+    pub residual: f64,
 }
 
 impl StepPlan {
@@ -217,6 +262,11 @@ impl StepPlan {
             jacobi_iterations: self.jacobi_iterations,
         }
     }
+
+    /// Whether some mode grows: only an `allow_euler` plan can.
+    pub fn grows(&self) -> bool {
+        self.substeps > 0 && self.growth > 1.0 + GROWTH_TOLERANCE
+    }
 }
 
 /// Why a step cannot be planned.
@@ -224,24 +274,72 @@ impl StepPlan {
 pub enum StabilityError {
     #[error("invalid ripple step: {what} is {value} (it must be finite and {must})")]
     Invalid { what: &'static str, value: f64, must: &'static str },
+    /// Explicit Euler, which is refused unless asked for: `plan` is the best it could do.
     #[error(
-        "explicit Euler is unstable for undamped waves: r = c·dt/dx = {r:.4} has growth {growth:.6} per step \
-         (stable limit r <= {limit}); use symplectic_euler, leapfrog or crank_nicolson, or opt in to see it diverge"
+        "explicit Euler is refused unless `allow_euler = true`: it is first order and kept to show what goes \
+         wrong; the frame has r = c·dt/dx = {r:.4}{}",
+        euler_detail(.plan, *.max_substeps, *.planned, *.margin)
     )]
-    EulerRefused { r: f64, limit: f64, growth: f64 },
+    EulerRefused { r: f64, plan: StepPlan, max_substeps: u32, planned: bool, margin: f64 },
+    /// Some mode grows at every substep count up to the largest.
     #[error(
-        "{integrator} cannot be made stable in {max_substeps} substeps: the frame has r = c·dt/dx = {r:.4}, \
-         {substeps} substeps give r = {sub_r:.4} against the limit {limit} with growth {growth:.6} per step"
+        "{integrator} cannot be made stable in {max_substeps} substeps: the frame has r = c·dt/dx = {r:.4}; \
+         {max_substeps} substeps give r = {sub_r:.4} against the limit {limit} with growth {growth:.6} per step"
     )]
-    TooManySubsteps {
+    Unstable { integrator: Integrator, r: f64, max_substeps: u32, sub_r: f64, limit: String, growth: f64 },
+    /// Stable at the largest substep count, but not with the safety margin.
+    #[error(
+        "{integrator} is stable at {max_substeps} substeps (growth {growth:.6} per step) but not with the safety \
+         margin {margin}: the frame has r = c·dt/dx = {r:.4}; {max_substeps} substeps give r = {sub_r:.4}, {detail}"
+    )]
+    OutsideMargin {
         integrator: Integrator,
         r: f64,
         max_substeps: u32,
+        sub_r: f64,
+        margin: f64,
+        growth: f64,
+        detail: String,
+    },
+    /// Crank–Nicolson's Jacobi solve leaves more than the tolerance at every substep count.
+    #[error(
+        "crank_nicolson's Jacobi solve does not converge in {sweeps} sweeps: the frame has r = c·dt/dx = {r:.4}; \
+         {substeps} substeps give r = {sub_r:.4}, where each sweep keeps {kept:.4}% of the error and {sweeps} \
+         sweeps leave {left:.4}% of it (tolerance {tolerance_pct}%); that r needs {needed} sweeps"
+    )]
+    Unconverged {
+        r: f64,
         substeps: u32,
         sub_r: f64,
-        limit: String,
-        growth: f64,
+        sweeps: u32,
+        kept: f64,
+        left: f64,
+        tolerance_pct: f64,
+        needed: u32,
     },
+}
+
+fn euler_detail(plan: &StepPlan, max_substeps: u32, planned: bool, margin: f64) -> String {
+    let limit = plan.limit.unwrap_or(0.0);
+    if planned {
+        format!(
+            "; it would be stable in {} substeps (r = {:.4}, growth {:.6} per step) only because the damping \
+             outweighs the growth (8 r² <= damping·dt per substep)",
+            plan.substeps, plan.r, plan.growth
+        )
+    } else if plan.growth <= 1.0 + GROWTH_TOLERANCE {
+        format!(
+            "; even {max_substeps} substeps give r = {:.4} (growth {:.6} per step), above {margin} x its stable limit \
+             sqrt(damping·dt / 8) = {limit:.4}",
+            plan.r, plan.growth
+        )
+    } else {
+        format!(
+            "; it is unstable here: {max_substeps} substeps give r = {:.4} with growth {:.6} per step (stable only \
+             for r <= sqrt(damping·dt / 8) = {limit:.4}, never without damping)",
+            plan.r, plan.growth
+        )
+    }
 }
 
 /// Growth above this is instability; below it, rounding.
@@ -261,8 +359,15 @@ pub fn plan_substeps(request: &StepRequest) -> Result<StepPlan, StabilityError> 
     check("the time step", request.dt, request.dt >= 0.0, ">= 0")?;
     check("the damping", request.damping, request.damping >= 0.0, ">= 0")?;
     check("the margin", request.margin, request.margin > 0.0 && request.margin <= 1.0, "in (0, 1]")?;
+    check(
+        "the Jacobi tolerance",
+        request.jacobi_tolerance,
+        request.jacobi_tolerance > 0.0 && request.jacobi_tolerance < 1.0,
+        "in (0, 1)",
+    )?;
     check("the frame's Courant number", request.courant(), true, "finite")?;
 
+    let cn = request.integrator == Integrator::CrankNicolson;
     let plan_with = |substeps: u32| {
         let n = f64::from(substeps.max(1));
         let sub_dt = request.dt / n;
@@ -280,52 +385,104 @@ pub fn plan_substeps(request: &StepRequest) -> Result<StepPlan, StabilityError> 
             limit: closed_form_limit(request.integrator, config.a),
             growth: growth_any_lattice(&config),
             jacobi_iterations: request.jacobi_iterations,
+            residual: if cn { jacobi_residual(config.r, request.jacobi_iterations) } else { 0.0 },
         }
     };
     if request.dt == 0.0 {
         return Ok(StepPlan { substeps: 0, ..plan_with(1) });
     }
-    if request.integrator == Integrator::Euler {
-        let plan = plan_with(1);
-        if request.allow_unstable_euler {
-            return Ok(plan);
-        }
-        return Err(StabilityError::EulerRefused { r: plan.r, limit: 0.0, growth: plan.growth });
-    }
     // The margin applies to r: a substep must still be stable at r / margin.
-    let stable_with_margin = |plan: &StepPlan| {
-        let config = StepConfig { r: plan.r / request.margin, ..plan.config(request.damping) };
-        match plan.limit {
-            Some(limit) => plan.r <= request.margin * limit && plan.growth <= 1.0 + GROWTH_TOLERANCE,
-            None => growth_any_lattice(&config) <= 1.0 + GROWTH_TOLERANCE,
+    let stable = |plan: &StepPlan| plan.growth <= 1.0 + GROWTH_TOLERANCE;
+    let within_margin = |plan: &StepPlan| match plan.limit {
+        Some(limit) => plan.r <= request.margin * limit,
+        None => {
+            let config = StepConfig { r: plan.r / request.margin, ..plan.config(request.damping) };
+            growth_any_lattice(&config) <= 1.0 + GROWTH_TOLERANCE
         }
     };
+    let converged = |plan: &StepPlan| plan.residual <= request.jacobi_tolerance;
     let first = match closed_form_limit(request.integrator, request.damping * request.dt) {
         Some(limit) if limit > 0.0 => ((request.courant() / (request.margin * limit)).ceil() as u32).max(1),
         _ => 1,
     };
-    let mut substeps = first.min(request.max_substeps.max(1));
-    loop {
+    let max = request.max_substeps.max(1);
+    let mut substeps = first.min(max);
+    let last = loop {
         let plan = plan_with(substeps);
-        if stable_with_margin(&plan) {
+        if stable(&plan) && within_margin(&plan) && converged(&plan) {
+            if request.integrator == Integrator::Euler && !request.allow_unstable_euler {
+                return Err(StabilityError::EulerRefused {
+                    r: request.courant(),
+                    plan,
+                    max_substeps: max,
+                    planned: true,
+                    margin: request.margin,
+                });
+            }
             return Ok(plan);
         }
-        if substeps >= request.max_substeps {
-            return Err(StabilityError::TooManySubsteps {
-                integrator: request.integrator,
-                r: request.courant(),
-                max_substeps: request.max_substeps,
-                substeps,
-                sub_r: plan.r,
-                limit: match plan.limit {
-                    Some(limit) => format!("{:.4} (x {} margin)", limit, request.margin),
-                    None => format!("of growth <= 1 at r / {}", request.margin),
-                },
-                growth: plan.growth,
-            });
+        if substeps >= max {
+            break plan;
         }
         substeps += 1;
+    };
+    if request.integrator == Integrator::Euler {
+        if request.allow_unstable_euler {
+            // What goes wrong: one substep a frame, growing (the report and stderr say so).
+            return Ok(plan_with(1));
+        }
+        return Err(StabilityError::EulerRefused {
+            r: request.courant(),
+            plan: last,
+            max_substeps: max,
+            planned: false,
+            margin: request.margin,
+        });
     }
+    let limit_text = match last.limit {
+        Some(limit) => format!("{limit:.4} (x {} margin)", request.margin),
+        None => format!("of growth <= 1 at r / {}", request.margin),
+    };
+    if !stable(&last) {
+        return Err(StabilityError::Unstable {
+            integrator: request.integrator,
+            r: request.courant(),
+            max_substeps: max,
+            sub_r: last.r,
+            limit: limit_text,
+            growth: last.growth,
+        });
+    }
+    if !within_margin(&last) {
+        let detail = match last.limit {
+            Some(limit) => format!("above {} x the limit {limit:.4} = {:.4}", request.margin, request.margin * limit),
+            None => {
+                let config = StepConfig { r: last.r / request.margin, ..last.config(request.damping) };
+                format!("and at r / {} some mode grows by {:.6} per step", request.margin, growth_any_lattice(&config))
+            }
+        };
+        return Err(StabilityError::OutsideMargin {
+            integrator: request.integrator,
+            r: request.courant(),
+            max_substeps: max,
+            sub_r: last.r,
+            margin: request.margin,
+            growth: last.growth,
+            detail,
+        });
+    }
+    let r2 = last.r * last.r;
+    Err(StabilityError::Unconverged {
+        r: request.courant(),
+        substeps: max,
+        sub_r: last.r,
+        sweeps: request.jacobi_iterations,
+        kept: 100.0 * r2 / (1.0 + r2),
+        left: 100.0 * last.residual,
+        // Six significant digits: a tolerance given in f32 reads as written.
+        tolerance_pct: (1e8 * request.jacobi_tolerance).round() / 1e6,
+        needed: jacobi_sweeps_needed(last.r, request.jacobi_tolerance),
+    })
 }
 
 #[cfg(test)]
@@ -398,6 +555,7 @@ mod tests {
         })
         .unwrap();
         assert!(plan.growth <= 1.0 + GROWTH_TOLERANCE, "{plan:?}");
+        assert!(plan.residual <= DEFAULT_JACOBI_TOLERANCE && plan.substeps == 3, "{plan:?}");
         let too_few =
             growth_any_lattice(&StepConfig { jacobi_iterations: 1, ..config(Integrator::CrankNicolson, 5.0, 0.0) });
         assert!(too_few > 1.0, "{too_few}");
@@ -426,13 +584,19 @@ mod tests {
         let err = plan_substeps(&StepRequest::new(Integrator::Euler, 1.0, 1.0, 0.5, 0.0)).unwrap_err();
         let text = err.to_string();
         assert!(matches!(err, StabilityError::EulerRefused { .. }));
-        assert!(text.contains("r = c·dt/dx = 0.5000") && text.contains("growth 1.7320"), "{text}");
+        assert!(
+            text.contains("the frame has r = c·dt/dx = 0.5000; it is unstable here: 64 substeps give r = 0.0078")
+                && text.contains("never without damping")
+                && text.contains("sqrt(damping·dt / 8) = 0.0000"),
+            "{text}"
+        );
         let err = plan_substeps(&StepRequest {
             max_substeps: 8,
             ..StepRequest::new(Integrator::Leapfrog, 100.0, 1.0, 1.0, 0.0)
         })
         .unwrap_err();
         let text = err.to_string();
+        assert!(matches!(err, StabilityError::Unstable { .. }), "{err:?}");
         assert!(
             text.contains("r = c·dt/dx = 100.0000") && text.contains("0.7071") && text.contains("growth"),
             "{text}"
@@ -442,7 +606,91 @@ mod tests {
             ..StepRequest::new(Integrator::Euler, 1.0, 1.0, 0.5, 0.0)
         })
         .unwrap();
-        assert!(opted.growth > 1.0);
+        assert!(opted.grows() && opted.substeps == 1, "{opted:?}");
+    }
+
+    #[test]
+    fn stable_damped_euler_is_refused_for_what_it_is() {
+        // a = 1 per frame, r = 0.1: 8 r² = 0.08 <= a / n for n up to 12, so it is stable, and
+        // the message must not call it unstable.
+        let err = plan_substeps(&StepRequest::new(Integrator::Euler, 0.1, 1.0, 1.0, 1.0)).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, StabilityError::EulerRefused { plan, .. } if !plan.grows()), "{text}");
+        assert!(text.contains("allow_euler = true") && text.contains("would be stable in 1 substeps"), "{text}");
+        assert!(!text.contains("unstable"), "{text}");
+        let opted = plan_substeps(&StepRequest {
+            allow_unstable_euler: true,
+            ..StepRequest::new(Integrator::Euler, 0.1, 1.0, 1.0, 1.0)
+        })
+        .unwrap();
+        assert!(!opted.grows(), "{opted:?}");
+    }
+
+    #[test]
+    fn a_stable_step_outside_the_margin_says_so() {
+        // r = 0.68 in one substep: below leapfrog's limit 0.7071, above 0.9 of it.
+        let err = plan_substeps(&StepRequest {
+            max_substeps: 1,
+            ..StepRequest::new(Integrator::Leapfrog, 0.68, 1.0, 1.0, 0.0)
+        })
+        .unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, StabilityError::OutsideMargin { .. }), "{text}");
+        assert!(
+            text.contains("is stable at 1 substeps (growth 1.000000 per step) but not with the safety margin 0.9")
+                && text.contains("above 0.9 x the limit 0.7071 = 0.6364"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn euler_is_stable_exactly_below_its_damped_limit() {
+        for a in [0.05, 0.5, 1.9] {
+            let limit = closed_form_limit(Integrator::Euler, a).unwrap();
+            assert!((limit - (a / 8.0).sqrt()).abs() < 1e-15);
+            assert!(growth_any_lattice(&config(Integrator::Euler, 0.999 * limit, a)) <= 1.0 + 1e-12, "a = {a}");
+            assert!(growth_any_lattice(&config(Integrator::Euler, 1.01 * limit, a)) > 1.0, "a = {a}");
+        }
+        assert!(growth_any_lattice(&config(Integrator::Euler, 0.01, 2.5)) > 1.0);
+    }
+
+    #[test]
+    fn crank_nicolson_refuses_a_solve_that_does_not_converge() {
+        // r ≈ 4000 a frame with 24 sweeps: each sweep keeps 1 - 6e-8 of the error.
+        let request =
+            StepRequest { jacobi_iterations: 24, ..StepRequest::new(Integrator::CrankNicolson, 4000.0, 1.0, 1.0, 0.0) };
+        let err = plan_substeps(&request).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, StabilityError::Unconverged { .. }), "{text}");
+        let needed = jacobi_sweeps_needed(4000.0 / 64.0, DEFAULT_JACOBI_TOLERANCE);
+        assert!(
+            text.contains("does not converge in 24 sweeps")
+                && text.contains("64 substeps give r = 62.5000")
+                && text.contains(&format!("needs {needed} sweeps")),
+            "{text}"
+        );
+        // With the sweeps it names, the same substeps pass.
+        let plan = plan_substeps(&StepRequest { jacobi_iterations: needed, ..request }).unwrap();
+        assert!(plan.residual <= DEFAULT_JACOBI_TOLERANCE, "{plan:?}");
+        // The residual is the worst mode's contraction: one sweep at r = 1 halves it.
+        assert!((jacobi_residual(1.0, 1) - 0.5).abs() < 1e-15);
+        assert_eq!(jacobi_sweeps_needed(1.0, 0.25), 2);
+        assert_eq!(jacobi_sweeps_needed(1e9, 1e-3), u32::MAX);
+    }
+
+    #[test]
+    fn the_jacobi_residual_is_the_slowest_modes_contraction() {
+        // Iterate the Jacobi map of each mode alone and compare with the bound.
+        for r in [0.5f64, 2.0, 20.0] {
+            let r2 = r * r;
+            let worst = (0..=64)
+                .map(|i| {
+                    let mu = 8.0 * f64::from(i) / 64.0;
+                    ((r2 - r2 * mu / 4.0) / (1.0 + r2)).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!((worst - jacobi_residual(r, 1)).abs() < 1e-12, "r = {r}");
+        }
     }
 
     #[test]

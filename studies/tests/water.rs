@@ -67,7 +67,7 @@ fn read_finite(device: &Device, sim: &RippleSimulation, what: &str) -> (Vec<f32>
 
 /// A smooth start with every kind of mode in it: a standing wave plus an off-centre bump.
 fn start(n: usize, integrator: Integrator, dt: f64) -> ReferenceLattice {
-    let wave = StandingWave { n, modes: [2, 3], c_over_dx: 1.0, discrete: true };
+    let wave = StandingWave::new(n, [2, 3], 1.0, true);
     let mut lattice = wave.initial_lattice(integrator, dt);
     lattice.boundary = Boundary::Reflective;
     for (i, z) in lattice.z.iter_mut().enumerate() {
@@ -142,8 +142,10 @@ fn energy_is_bounded_just_below_the_limit_and_grows_just_above_on_the_gpu() {
 fn crank_nicolson_stays_bounded_at_r_five() {
     let device = common::validating_device();
     let n = 32usize;
+    // One substep at r = 5 needs 118 sweeps to leave 1% of the solve's error; 24 would be
+    // substepped (or refused).
     let request =
-        StepRequest { jacobi_iterations: 24, ..StepRequest::new(Integrator::CrankNicolson, 5.0, 1.0, 1.0, 0.0) };
+        StepRequest { jacobi_iterations: 120, ..StepRequest::new(Integrator::CrankNicolson, 5.0, 1.0, 1.0, 0.0) };
     let mut sim = lattice(&device, n as u32, Integrator::CrankNicolson, Boundary::Reflective);
     let cpu = start(n, Integrator::CrankNicolson, 1.0);
     let z = to_f32(&cpu.z);
@@ -152,7 +154,7 @@ fn crank_nicolson_stays_bounded_at_r_five() {
     for _ in 0..40 {
         let plan = sim.advance(&device, &request).unwrap();
         assert_eq!(plan.r, 5.0);
-        assert!(plan.growth <= 1.0 + 1e-12, "{plan:?}");
+        assert!(plan.growth <= 1.0 + 1e-12 && plan.residual <= 1e-2, "{plan:?}");
     }
     let (z, _) = read_finite(&device, &sim, "crank_nicolson at r = 5");
     let peak = z.iter().fold(0.0f32, |m, v| m.max(v.abs()));
@@ -296,4 +298,18 @@ fn unstable_requests_are_refused_before_anything_runs() {
     assert_eq!(plan.substeps, 4);
     read_finite(&device, &sim, "after the planned step");
     common::finish(device);
+}
+
+#[test]
+fn the_reports_toyshop_lattice_is_the_scenes() {
+    // The accuracy report's damped rows and dispersion table stand for the corner's [water].
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/toyshop/scene.toml");
+    let scene = downpour_dsl::scene_parse::load_scene(&path).unwrap();
+    let water = scene.water.clone().unwrap();
+    let [speed, spacing, damping, rate] = downpour_studies::water::report::TOYSHOP_WATER;
+    assert_eq!(water.wave_speed, speed as f32);
+    assert_eq!(water.spacing, spacing as f32);
+    assert_eq!(water.damping, damping as f32);
+    assert_eq!(scene.rate, rate as f32);
+    assert_eq!(water.integrator, Integrator::Leapfrog);
 }

@@ -1,5 +1,5 @@
 //! The `[water]` table of a scene file: the puddle ripple simulation's settings (integrator,
-//! lattice size and spacing, wave speed, damping, Jacobi sweeps, raindrops). Every key is
+//! lattice size and spacing, wave speed, damping, Jacobi sweeps and tolerance, raindrops). Every key is
 //! typed and range-checked here; whether the settings are *stable* at the scene's frame rate
 //! is the runtime's stability planner's call, made before the first frame.
 
@@ -7,13 +7,14 @@ use super::{Cx, Value};
 use crate::parse::closest;
 use crate::scene::{Integrator, Water};
 
-const WATER_KEYS: [&str; 9] = [
+const WATER_KEYS: [&str; 10] = [
     "integrator",
     "size",
     "spacing",
     "wave_speed",
     "damping",
     "jacobi_sweeps",
+    "jacobi_tolerance",
     "allow_euler",
     "drops_per_second",
     "drop_mass",
@@ -36,6 +37,10 @@ impl Cx {
                 "jacobi_sweeps" => {
                     self.integer(value, "water.jacobi_sweeps", 1, 1024).map(|n| w.jacobi_sweeps = n).is_some()
                 }
+                "jacobi_tolerance" => self
+                    .ranged(value, "water.jacobi_tolerance", 0.0, 0.5, true)
+                    .map(|x| w.jacobi_tolerance = x)
+                    .is_some(),
                 "allow_euler" => self.boolean(value, "water.allow_euler").map(|b| w.allow_euler = b).is_some(),
                 "drops_per_second" => self
                     .ranged(value, "water.drops_per_second", 0.0, 100_000.0, false)

@@ -74,6 +74,14 @@ impl RenderReport {
         median(&self.cpu_ms)
     }
 
+    /// Every warning of the effects' checks, as `effect: warning`.
+    pub fn warnings(&self) -> Vec<String> {
+        self.effects
+            .iter()
+            .flat_map(|e| e.checks.iter().flat_map(move |c| c.warnings.iter().map(move |w| format!("{}: {w}", e.name))))
+            .collect()
+    }
+
     pub fn gpu_ms_total(&self) -> f64 {
         self.passes.iter().map(|p| p.median_ms).sum()
     }
@@ -113,6 +121,7 @@ impl RenderReport {
                     "check": c.check,
                     "summary": c.text,
                     "figures": c.figures,
+                    "warnings": c.warnings,
                 })).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
         })
@@ -153,6 +162,9 @@ impl RenderReport {
         for e in &self.effects {
             for c in e.checks.iter().filter(|c| !c.text.is_empty()) {
                 s.push_str(&format!("\nCheck `{}` of `{}`: {}\n", c.check, e.name, c.text));
+                for w in &c.warnings {
+                    s.push_str(&format!("\n**Warning** (`{}` of `{}`): {w}\n", c.check, e.name));
+                }
             }
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));

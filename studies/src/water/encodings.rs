@@ -186,25 +186,96 @@ pub fn half_to_f32(h: u16) -> f32 {
     }
 }
 
-/// The maximum and mean relative error of an encoding, per channel, over `samples` colours
-/// whose channels are log-uniform in `[lo, hi]` (a fixed low-discrepancy sequence).
-pub fn hdr_error(encoding: HdrEncoding, lo: f32, hi: f32, range: f32, samples: usize) -> (f64, f64) {
-    let (ln_lo, ln_hi) = (f64::from(lo).ln(), f64::from(hi).ln());
-    let (mut max, mut sum, mut n) = (0.0f64, 0.0f64, 0usize);
-    for i in 0..samples {
+/// The colours an HDR error is measured over: luminance (or each channel) log-uniform in a
+/// range, drawn from a low-discrepancy sequence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ColourSet {
+    /// Each channel independently log-uniform: most colours have channel ratios above 10,
+    /// which no shared-scale encoding can hold (the original, unfair set).
+    Independent,
+    /// `r = g = b`: greys.
+    Greys,
+    /// A grey scaled per channel by a factor log-uniform in `[1, ratio]`: saturated colours up
+    /// to that channel ratio, as lit surfaces and lamps are.
+    BoundedRatio(f32),
+}
+
+impl ColourSet {
+    pub fn name(self) -> String {
+        match self {
+            Self::Independent => "independent channels".to_owned(),
+            Self::Greys => "greys".to_owned(),
+            Self::BoundedRatio(r) => format!("channel ratio <= {r}"),
+        }
+    }
+
+    /// The `i`-th colour of the set over `[lo, hi]`.
+    pub fn colour(self, i: usize, lo: f32, hi: f32) -> [f32; 3] {
+        let (ln_lo, ln_hi) = (f64::from(lo).ln(), f64::from(hi).ln());
         // Additive recurrences with the plastic-number constants: well spread in 3-D.
         let u = [0.819_172_513_396_164_4, 0.671_043_606_703_789_2, 0.549_700_477_901_970_6]
             .map(|g| (0.5 + g * i as f64).fract());
-        let c = u.map(|t| (ln_lo + t * (ln_hi - ln_lo)).exp() as f32);
-        let d = encoding.round_trip(c, range);
-        for ch in 0..3 {
-            let e = (f64::from(d[ch]) - f64::from(c[ch])).abs() / f64::from(c[ch]);
-            max = max.max(e);
-            sum += e;
-            n += 1;
+        let at = |t: f64| (ln_lo + t * (ln_hi - ln_lo)).exp();
+        match self {
+            Self::Independent => u.map(|t| at(t) as f32),
+            Self::Greys => [at(u[0]) as f32; 3],
+            Self::BoundedRatio(ratio) => {
+                // The brightest channel spans the range; the others sit below it by up to the ratio.
+                let peak = at(u[0]);
+                let ln_ratio = f64::from(ratio.max(1.0)).ln();
+                let order = i % 3;
+                let mut c = [peak, peak * (-u[1] * ln_ratio).exp(), peak * (-u[2] * ln_ratio).exp()];
+                c.rotate_right(order);
+                c.map(|v| v.max(f64::from(lo) / f64::from(ratio.max(1.0))) as f32)
+            }
         }
     }
-    (max, sum / n.max(1) as f64)
+}
+
+/// Errors of one encoding over one colour set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HdrError {
+    /// Relative error per channel, `|Δc| / c`: max and mean.
+    pub channel_max: f64,
+    pub channel_mean: f64,
+    /// Luminance-weighted: `Σ wᵢ |Δcᵢ| / Y` with Rec. 709 weights, so a dim channel beside a
+    /// bright one counts by its share of the light: max and mean.
+    pub luminance_max: f64,
+    pub luminance_mean: f64,
+}
+
+/// The error of `encoding` over `samples` colours of `set` in `[lo, hi]` with `range` (see
+/// [`ColourSet`], [`HdrError`]).
+pub fn hdr_errors(encoding: HdrEncoding, set: ColourSet, lo: f32, hi: f32, range: f32, samples: usize) -> HdrError {
+    const W: [f64; 3] = [0.2126, 0.7152, 0.0722];
+    let mut e = HdrError { channel_max: 0.0, channel_mean: 0.0, luminance_max: 0.0, luminance_mean: 0.0 };
+    for i in 0..samples {
+        let c = set.colour(i, lo, hi);
+        let d = encoding.round_trip(c, range);
+        let y: f64 = (0..3).map(|ch| W[ch] * f64::from(c[ch])).sum();
+        let mut weighted = 0.0;
+        for ch in 0..3 {
+            let abs = (f64::from(d[ch]) - f64::from(c[ch])).abs();
+            let rel = abs / f64::from(c[ch]);
+            e.channel_max = e.channel_max.max(rel);
+            e.channel_mean += rel;
+            weighted += W[ch] * abs;
+        }
+        let lum = weighted / y;
+        e.luminance_max = e.luminance_max.max(lum);
+        e.luminance_mean += lum;
+    }
+    let n = samples.max(1) as f64;
+    e.channel_mean /= 3.0 * n;
+    e.luminance_mean /= n;
+    e
+}
+
+/// The relative error per channel of `encoding` over `samples` colours with independent
+/// channels log-uniform in `[lo, hi]`: (max, mean).
+pub fn hdr_error(encoding: HdrEncoding, lo: f32, hi: f32, range: f32, samples: usize) -> (f64, f64) {
+    let e = hdr_errors(encoding, ColourSet::Independent, lo, hi, range, samples);
+    (e.channel_max, e.channel_mean)
 }
 
 /// `fog_factor_linear` of `includes/fog.glsl` at eye distance `d`.
@@ -298,6 +369,28 @@ mod tests {
         assert!(half_max < 1e-3, "{half_max}");
         let (e9_max, _) = hdr_error(HdrEncoding::Rgb9e5, 1e-3, 16.0, 16.0, 2000);
         assert!(e9_max > half_max);
+    }
+
+    #[test]
+    fn fair_sets_tell_the_shared_scale_encodings_apart() {
+        // Independent channels: every shared-scale encoding loses a dim channel entirely.
+        for enc in [HdrEncoding::Rgbs, HdrEncoding::Rgbm, HdrEncoding::Rgb9e5] {
+            let e = hdr_errors(enc, ColourSet::Independent, 1e-3, 16.0, 16.0, 4000);
+            assert!(e.channel_max > 0.99, "{enc:?}: {e:?}");
+        }
+        // Greys keep every bit of RGB9E5's mantissa: 9 bits, half an ulp of rounding.
+        let grey = hdr_errors(HdrEncoding::Rgb9e5, ColourSet::Greys, 1e-3, 16.0, 16.0, 4000);
+        assert!(grey.channel_max <= 1.0 / 256.0 + 1e-6, "{grey:?}");
+        // Bounded ratios: no encoding loses a channel, and they differ.
+        let bounded: Vec<f64> = [HdrEncoding::Rgbs, HdrEncoding::Rgbm, HdrEncoding::Rgb9e5]
+            .iter()
+            .map(|&enc| hdr_errors(enc, ColourSet::BoundedRatio(4.0), 0.05, 16.0, 16.0, 4000).channel_max)
+            .collect();
+        assert!(bounded.iter().all(|&m| m < 0.5), "{bounded:?}");
+        assert!(bounded[2] < bounded[0] && bounded[2] < bounded[1], "{bounded:?}");
+        // Luminance weighting forgives a dim channel beside a bright one.
+        let e = hdr_errors(HdrEncoding::Rgbm, ColourSet::Independent, 1e-3, 16.0, 16.0, 4000);
+        assert!(e.luminance_mean < e.channel_mean, "{e:?}");
     }
 
     #[test]

@@ -69,6 +69,7 @@ impl ReferenceLattice {
         let StepArgs { dt, k, damping, jacobi_iterations } = *args;
         let a = damping * dt;
         let r2 = k * dt * dt;
+        let half_decay = (-0.5 * a).exp();
         let cells = self.z.len();
         let (mut z, mut w) = (vec![0.0; cells], vec![0.0; cells]);
         match self.integrator {
@@ -81,7 +82,7 @@ impl ReferenceLattice {
             }
             Integrator::SymplecticEuler => {
                 for i in 0..cells {
-                    let v = (self.w[i] + dt * k * self.laplacian(&self.z, i)) / (1.0 + a);
+                    let v = half_decay * (half_decay * self.w[i] + dt * k * self.laplacian(&self.z, i));
                     z[i] = self.z[i] + dt * v;
                     w[i] = v;
                 }
@@ -92,26 +93,29 @@ impl ReferenceLattice {
                 }
                 for i in 0..cells {
                     let lap = self.laplacian(&self.z, i);
-                    z[i] = self.z[i] + (self.z[i] - self.w[i] + r2 * lap) / (1.0 + a);
+                    z[i] = self.z[i] + half_decay * (half_decay * (self.z[i] - self.w[i]) + r2 * lap);
                     w[i] = self.z[i];
                 }
             }
             Integrator::CrankNicolson => {
-                // Jacobi on the increment d = z' - z (as the GPU does, see water_ripples.toml):
-                // (1 + a) d - (r²/4) lap d = (1 + a/2) dt v + (r²/2) lap z.
-                let rhs: Vec<f64> = (0..cells)
-                    .map(|i| (1.0 + 0.5 * a) * dt * self.w[i] + 0.5 * r2 * self.laplacian(&self.z, i))
-                    .collect();
-                let mut increment: Vec<f64> =
-                    (0..cells).map(|i| dt * self.w[i] * (1.0 + 0.5 * a) / (1.0 + a)).collect();
+                // Jacobi on the increment d = z' - z (as the GPU does, see water_ripples.toml),
+                // the damping split around the undamped solve:
+                // d - (r²/4) lap d = dt v_h + (r²/2) lap z, v_h = e^{-a/2} v.
+                let rhs: Vec<f64> =
+                    (0..cells).map(|i| dt * half_decay * self.w[i] + 0.5 * r2 * self.laplacian(&self.z, i)).collect();
+                let mut increment: Vec<f64> = (0..cells).map(|i| dt * half_decay * self.w[i]).collect();
                 for _ in 0..jacobi_iterations {
                     increment = (0..cells)
-                        .map(|i| (rhs[i] + 0.25 * r2 * self.neighbour_sum(&increment, i)) / (1.0 + a + r2))
+                        .map(|i| (rhs[i] + 0.25 * r2 * self.neighbour_sum(&increment, i)) / (1.0 + r2))
                         .collect();
                 }
                 for i in 0..cells {
                     z[i] = self.z[i] + increment[i];
-                    w[i] = if dt > 0.0 { 2.0 * increment[i] / dt - self.w[i] } else { self.w[i] };
+                    w[i] = if dt > 0.0 {
+                        half_decay * (2.0 * increment[i] / dt - half_decay * self.w[i])
+                    } else {
+                        self.w[i]
+                    };
                 }
             }
         }
@@ -161,7 +165,9 @@ impl ReferenceLattice {
     }
 }
 
-/// A standing wave of a clamped square lattice (see the module docs).
+/// A standing wave of a clamped square lattice (see the module docs), damped at `damping` per
+/// second: `z = T(t) sin(kx (i + 1)) sin(ky (j + 1))` where `T` solves `T'' + damping T' + ω² T =
+/// 0` from `T(0) = 1`, `T'(0) = 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StandingWave {
     /// Cells per side.
@@ -171,15 +177,22 @@ pub struct StandingWave {
     pub c_over_dx: f64,
     /// Use the lattice's dispersion (true) or the PDE's (false).
     pub discrete: bool,
+    /// Velocity damping per second.
+    pub damping: f64,
 }
 
 impl StandingWave {
+    /// The undamped wave.
+    pub fn new(n: usize, modes: [u32; 2], c_over_dx: f64, discrete: bool) -> Self {
+        Self { n, modes, c_over_dx, discrete, damping: 0.0 }
+    }
+
     /// Wavenumbers per cell.
     pub fn wavenumbers(&self) -> [f64; 2] {
         self.modes.map(|m| std::f64::consts::PI * f64::from(m) / (self.n as f64 + 1.0))
     }
 
-    /// Angular frequency, radians per second.
+    /// Undamped angular frequency, radians per second.
     pub fn omega(&self) -> f64 {
         let [kx, ky] = self.wavenumbers();
         let mu = if self.discrete {
@@ -190,16 +203,56 @@ impl StandingWave {
         self.c_over_dx * mu.sqrt()
     }
 
-    /// The heights at time `t`, row-major.
-    pub fn heights(&self, t: f64) -> Vec<f64> {
+    /// `T(t)` and the amplitude of its oscillation at `t` (`e^{-βt} sqrt(1 + (β/ω_d)²)` for
+    /// `β = damping/2 < ω`, where `T = e^{-βt} (cos ω_d t + (β/ω_d) sin ω_d t)`); overdamped,
+    /// `|T|` itself.
+    fn time_factor(&self, t: f64) -> (f64, f64) {
+        let (omega, beta) = (self.omega(), 0.5 * self.damping);
+        if beta <= 0.0 {
+            return ((omega * t).cos(), 1.0);
+        }
+        let decay = (-beta * t).exp();
+        if beta < omega {
+            let wd = (omega * omega - beta * beta).sqrt();
+            let ratio = beta / wd;
+            (decay * ((wd * t).cos() + ratio * (wd * t).sin()), decay * ratio.hypot(1.0))
+        } else {
+            let g = (beta * beta - omega * omega).sqrt().max(f64::MIN_POSITIVE);
+            let value = decay * ((g * t).cosh() + beta / g * (g * t).sinh());
+            (value, value.abs())
+        }
+    }
+
+    /// The spatial shape, row-major, peak 1 at most.
+    fn profile(&self) -> Vec<f64> {
         let [kx, ky] = self.wavenumbers();
-        let amplitude = (self.omega() * t).cos();
         (0..self.n * self.n)
             .map(|i| {
                 let (x, y) = ((i % self.n) as f64 + 1.0, (i / self.n) as f64 + 1.0);
-                amplitude * (kx * x).sin() * (ky * y).sin()
+                (kx * x).sin() * (ky * y).sin()
             })
             .collect()
+    }
+
+    /// The heights at time `t`, row-major.
+    pub fn heights(&self, t: f64) -> Vec<f64> {
+        let (factor, _) = self.time_factor(t);
+        self.profile().into_iter().map(|p| factor * p).collect()
+    }
+
+    /// The wave's amplitude at `t`: the largest height it reaches on the lattice in the
+    /// oscillation under way then (not the height now, which passes 0 at every node of `T`).
+    pub fn amplitude(&self, t: f64) -> f64 {
+        let peak = self.profile().iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        self.time_factor(t).1 * peak
+    }
+
+    /// The largest absolute difference of `heights` from the wave at `t`, over its amplitude
+    /// then ([`Self::amplitude`]): a phase error reads the same at a node of `T` as at a crest.
+    pub fn error(&self, heights: &[f64], t: f64) -> f64 {
+        let exact = self.heights(t);
+        let worst = heights.iter().zip(&exact).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        worst / self.amplitude(t).max(f64::MIN_POSITIVE)
     }
 
     /// A clamped lattice holding this wave at `t = 0`, its second channel set so that the
@@ -220,7 +273,9 @@ impl StandingWave {
     }
 }
 
-/// The largest absolute difference over the largest absolute value of `reference`.
+/// The largest absolute difference over the largest absolute value of `reference`: for two
+/// runs of one scheme (GPU against its f64 mirror), not for errors against a wave, whose
+/// values pass 0 (use [`StandingWave::error`]).
 pub fn relative_max_error(value: &[f64], reference: &[f64]) -> f64 {
     let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
     value.iter().zip(reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale
@@ -235,17 +290,17 @@ mod tests {
         let dt = r / wave.c_over_dx;
         let steps = (t_end / dt).round() as usize;
         let mut lattice = wave.initial_lattice(integrator, dt);
-        let args = StepArgs { dt, k: wave.c_over_dx.powi(2), damping: 0.0, jacobi_iterations: iterations };
+        let args = StepArgs { dt, k: wave.c_over_dx.powi(2), damping: wave.damping, jacobi_iterations: iterations };
         for _ in 0..steps {
             lattice.step(&args);
         }
-        relative_max_error(&lattice.z, &wave.heights(steps as f64 * dt))
+        wave.error(&lattice.z, steps as f64 * dt)
     }
 
     #[test]
     fn the_discrete_standing_wave_solves_the_lattice_equations() {
         // A very small time step leaves only the space-discrete solution.
-        let wave = StandingWave { n: 12, modes: [2, 3], c_over_dx: 1.0, discrete: true };
+        let wave = StandingWave::new(12, [2, 3], 1.0, true);
         let error = run(&wave, Integrator::Leapfrog, 0.01, 2.0, 0);
         assert!(error < 1e-4, "{error}");
     }
@@ -256,7 +311,7 @@ mod tests {
         let errors: Vec<f64> = [15usize, 31, 63]
             .iter()
             .map(|&n| {
-                let wave = StandingWave { n, modes: [1, 1], c_over_dx: n as f64 + 1.0, discrete: false };
+                let wave = StandingWave::new(n, [1, 1], n as f64 + 1.0, false);
                 run(&wave, Integrator::Leapfrog, 0.5, 0.5, 0)
             })
             .collect();
@@ -267,8 +322,68 @@ mod tests {
     }
 
     #[test]
+    fn damped_runs_converge_at_second_order() {
+        // The ToyShop's damping relative to its wave speed (0.8 s⁻¹ against c/dx = 15 s⁻¹),
+        // and ten times as much: the centred damping keeps every scheme but Euler second order.
+        for damping in [0.8 / 15.0, 0.8 / 1.5] {
+            let wave = StandingWave { damping, ..StandingWave::new(24, [3, 2], 1.0, true) };
+            for (integrator, sweeps) in
+                [(Integrator::Leapfrog, 0), (Integrator::SymplecticEuler, 0), (Integrator::CrankNicolson, 400)]
+            {
+                let errors: Vec<f64> =
+                    [0.4, 0.2, 0.1].iter().map(|&r| run(&wave, integrator, r, 12.0, sweeps)).collect();
+                for pair in errors.windows(2) {
+                    let order = (pair[0] / pair[1]).log2();
+                    assert!(
+                        (order - 2.0).abs() < 0.15,
+                        "{integrator} at damping {damping}: errors {errors:?}, order {order}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stiff_damping_decays_without_flipping_sign() {
+        // damping·dt = 50 per substep: the velocity is all but gone after one substep and the
+        // heights stay finite and of one sign.
+        for integrator in [Integrator::Leapfrog, Integrator::SymplecticEuler, Integrator::CrankNicolson] {
+            // At rest: the previous height is the height (leapfrog), the velocity 0 (the others).
+            let wave = StandingWave::new(12, [1, 1], 1.0, true);
+            let mut lattice = wave.initial_lattice(Integrator::CrankNicolson, 0.1);
+            lattice.integrator = integrator;
+            if integrator == Integrator::Leapfrog {
+                lattice.w = lattice.z.clone();
+            }
+            let args = StepArgs { dt: 0.1, k: 1.0, damping: 500.0, jacobi_iterations: 24 };
+            let start = lattice.z.clone();
+            for _ in 0..200 {
+                lattice.step(&args);
+                for (z, z0) in lattice.z.iter().zip(&start) {
+                    assert!(
+                        z.is_finite() && z * z0 >= 0.0 && z.abs() <= z0.abs() + 1e-12,
+                        "{integrator}: {z} from {z0}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_amplitude_is_the_envelope_not_the_height_at_a_node() {
+        let wave = StandingWave::new(16, [1, 1], 1.0, true);
+        // At a quarter period the heights are 0, the amplitude is not.
+        let t = std::f64::consts::FRAC_PI_2 / wave.omega();
+        assert!(wave.heights(t).iter().all(|z| z.abs() < 1e-12));
+        assert!((wave.amplitude(t) - wave.amplitude(0.0)).abs() < 1e-12);
+        let damped = StandingWave { damping: 0.2, ..wave };
+        let ratio = damped.amplitude(10.0) / damped.amplitude(0.0);
+        assert!((ratio - (-1.0f64).exp()).abs() < 1e-12, "{ratio}");
+    }
+
+    #[test]
     fn symplectic_euler_is_leapfrog_on_another_state() {
-        let wave = StandingWave { n: 10, modes: [1, 2], c_over_dx: 1.0, discrete: true };
+        let wave = StandingWave::new(10, [1, 2], 1.0, true);
         let a = run(&wave, Integrator::Leapfrog, 0.6, 20.0, 0);
         let b = run(&wave, Integrator::SymplecticEuler, 0.6, 20.0, 0);
         assert!((a - b).abs() < 1e-9, "{a} vs {b}");
@@ -308,7 +423,7 @@ mod tests {
         let request =
             StepRequest { jacobi_iterations: 24, ..StepRequest::new(Integrator::CrankNicolson, 5.0, 1.0, 1.0, 0.0) };
         let plan = plan_substeps(&request).unwrap();
-        let wave = StandingWave { n: 24, modes: [3, 2], c_over_dx: 5.0, discrete: true };
+        let wave = StandingWave::new(24, [3, 2], 5.0, true);
         let mut lattice = wave.initial_lattice(Integrator::CrankNicolson, 1.0);
         for (i, z) in lattice.z.iter_mut().enumerate() {
             *z += if i % 2 == 0 { 0.5 } else { -0.5 };
@@ -330,7 +445,7 @@ mod tests {
     #[test]
     fn zero_time_step_changes_nothing() {
         for integrator in Integrator::ALL {
-            let wave = StandingWave { n: 8, modes: [1, 1], c_over_dx: 1.0, discrete: true };
+            let wave = StandingWave::new(8, [1, 1], 1.0, true);
             let mut lattice = wave.initial_lattice(integrator, 0.3);
             let before = lattice.clone();
             lattice.step(&StepArgs { dt: 0.0, k: 1.0, damping: 5.0, jacobi_iterations: 8 });

@@ -15,11 +15,14 @@ use std::time::Instant;
 
 use downpour_dsl::pack::Pack;
 
-use super::encodings::{self, HdrEncoding};
+use super::encodings::{self, ColourSet, HdrEncoding};
 use super::plot::{legend, write_log_log, Series};
-use super::reference::{relative_max_error, ReferenceLattice, StandingWave, StepArgs};
+use super::reference::{ReferenceLattice, StandingWave, StepArgs};
 use super::simulation::{RippleDesc, RippleSimulation};
-use super::stability::{growth_any_lattice, Boundary, Integrator, StepConfig, GROWTH_TOLERANCE};
+use super::stability::{
+    growth_any_lattice, jacobi_residual, Boundary, Integrator, StepConfig, StepRequest, DEFAULT_JACOBI_TOLERANCE,
+    GROWTH_TOLERANCE,
+};
 use crate::report::{io, ReportError};
 use downpour_runtime::vulkan::Device;
 
@@ -31,7 +34,11 @@ pub struct RippleRow {
     pub jacobi_iterations: u32,
     pub substeps: u32,
     pub r: f64,
+    /// Velocity damping per second.
+    pub damping: f64,
     pub growth: f64,
+    /// Crank–Nicolson: the solve's residual ([`jacobi_residual`]); `None` for the others.
+    pub residual: Option<f64>,
     pub cpu_error: f64,
     pub gpu_error: f64,
     pub cpu_ms: f64,
@@ -43,23 +50,37 @@ const STUDY_N: usize = 64;
 const STUDY_FRAMES: u32 = 25;
 /// `c·dt/dx` of one frame.
 const STUDY_FRAME_R: f64 = 2.4;
+/// The ToyShop corner's `[water]` (`scenes/toyshop/scene.toml`, checked by a test): wave speed
+/// m/s, spacing m, damping per second, frames per second.
+pub const TOYSHOP_WATER: [f64; 4] = [0.8, 0.04, 0.8, 24.0];
 
-fn study_wave() -> StandingWave {
-    StandingWave { n: STUDY_N, modes: [3, 2], c_over_dx: 1.0, discrete: true }
+/// The damped rows' damping per second at `c/dx = 1 s⁻¹`: the ToyShop's damping over its
+/// `c/dx` (0.8 s⁻¹ against 0.8 / 0.04 = 20 s⁻¹), the corner's lattice in the study's units.
+pub const STUDY_DAMPING: f64 = TOYSHOP_WATER[2] / (TOYSHOP_WATER[0] / TOYSHOP_WATER[1]);
+
+fn study_wave(damping: f64) -> StandingWave {
+    StandingWave { damping, ..StandingWave::new(STUDY_N, [3, 2], 1.0, true) }
+}
+
+/// The ripple study's runs: (integrator, Jacobi sweeps, substeps per frame, damping).
+fn study_cases() -> Vec<(Integrator, u32, &'static [u32], f64)> {
+    vec![
+        (Integrator::Euler, 0, &[16, 32, 64], 0.0),
+        (Integrator::SymplecticEuler, 0, &[4, 8, 16, 32], 0.0),
+        (Integrator::Leapfrog, 0, &[4, 8, 16, 32], 0.0),
+        (Integrator::CrankNicolson, 8, &[1, 2, 4, 8, 16], 0.0),
+        (Integrator::CrankNicolson, 32, &[1, 2, 4, 8, 16], 0.0),
+        (Integrator::SymplecticEuler, 0, &[4, 8, 16, 32], STUDY_DAMPING),
+        (Integrator::Leapfrog, 0, &[4, 8, 16, 32], STUDY_DAMPING),
+        (Integrator::CrankNicolson, 32, &[1, 2, 4, 8, 16], STUDY_DAMPING),
+    ]
 }
 
 /// Runs the ripple study on `device` (see the module docs).
 pub fn ripple_study(device: &Device, pack: &Arc<Pack>) -> Result<Vec<RippleRow>, ReportError> {
-    let cases: Vec<(Integrator, u32, &[u32])> = vec![
-        (Integrator::Euler, 0, &[16, 32, 64]),
-        (Integrator::SymplecticEuler, 0, &[4, 8, 16, 32]),
-        (Integrator::Leapfrog, 0, &[4, 8, 16, 32]),
-        (Integrator::CrankNicolson, 8, &[1, 2, 4, 8, 16]),
-        (Integrator::CrankNicolson, 32, &[1, 2, 4, 8, 16]),
-    ];
-    let wave = study_wave();
     let mut rows = Vec::new();
-    for (integrator, iterations, substep_list) in cases {
+    for (integrator, iterations, substep_list, damping) in study_cases() {
+        let wave = study_wave(damping);
         let desc = RippleDesc {
             width: STUDY_N as u32,
             height: STUDY_N as u32,
@@ -70,15 +91,12 @@ pub fn ripple_study(device: &Device, pack: &Arc<Pack>) -> Result<Vec<RippleRow>,
         let mut sim = RippleSimulation::new(device, Arc::clone(pack), desc)?;
         for &substeps in substep_list {
             let dt = STUDY_FRAME_R / f64::from(substeps) / wave.c_over_dx;
-            let args = StepArgs { dt, k: wave.c_over_dx.powi(2), damping: 0.0, jacobi_iterations: iterations };
-            let growth = growth_any_lattice(&StepConfig {
-                integrator,
-                r: dt * wave.c_over_dx,
-                a: 0.0,
-                jacobi_iterations: iterations,
-            });
+            let args = StepArgs { dt, k: wave.c_over_dx.powi(2), damping, jacobi_iterations: iterations };
+            let r = dt * wave.c_over_dx;
+            let growth =
+                growth_any_lattice(&StepConfig { integrator, r, a: damping * dt, jacobi_iterations: iterations });
             let total = STUDY_FRAMES * substeps;
-            let exact = wave.heights(f64::from(total) * dt);
+            let t = f64::from(total) * dt;
 
             let mut cpu = wave.initial_lattice(integrator, dt);
             let started = Instant::now();
@@ -93,25 +111,161 @@ pub fn ripple_study(device: &Device, pack: &Arc<Pack>) -> Result<Vec<RippleRow>,
             let gpu_ms = sim.timed_step(device, &args, total)?;
             let (z, _) = sim.read(device)?;
             let z: Vec<f64> = z.iter().map(|&v| f64::from(v)).collect();
-            let label = match integrator {
-                Integrator::CrankNicolson => format!("crank_nicolson ({iterations} sweeps)"),
-                other => other.axis_value().to_owned(),
-            };
             rows.push(RippleRow {
-                label,
+                label: row_label(integrator, iterations, damping),
                 integrator,
                 jacobi_iterations: iterations,
                 substeps,
-                r: dt * wave.c_over_dx,
+                r,
+                damping,
                 growth,
-                cpu_error: finite_or_inf(relative_max_error(&cpu.z, &exact)),
-                gpu_error: finite_or_inf(relative_max_error(&z, &exact)),
+                residual: (integrator == Integrator::CrankNicolson).then(|| jacobi_residual(r, iterations)),
+                cpu_error: finite_or_inf(wave.error(&cpu.z, t)),
+                gpu_error: finite_or_inf(wave.error(&z, t)),
                 cpu_ms,
                 gpu_ms,
             });
         }
     }
     Ok(rows)
+}
+
+fn row_label(integrator: Integrator, sweeps: u32, damping: f64) -> String {
+    let name = match integrator {
+        Integrator::CrankNicolson => format!("crank_nicolson ({sweeps} sweeps)"),
+        other => other.axis_value().to_owned(),
+    };
+    if damping > 0.0 {
+        format!("{name}, damped")
+    } else {
+        name
+    }
+}
+
+/// The order of convergence of one series of rows (same label, substeps doubling): the
+/// least-squares slope of log error against log substeps over the stable rows whose error is
+/// below 0.3 and above the f32-free floor of 1e-13; `None` with fewer than two such rows.
+pub fn measured_order(rows: &[&RippleRow], error: fn(&RippleRow) -> f64) -> Option<f64> {
+    let points: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.growth <= 1.0 + GROWTH_TOLERANCE && error(r) < 0.3 && error(r) > 1e-13)
+        .map(|r| (f64::from(r.substeps).ln(), error(r).ln()))
+        .collect();
+    if points.len() < 2 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mx, my) = (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    Some(-sxy / sxx)
+}
+
+/// The phase speed of a lattice wave over the continuous one's, `c_num / c`, for a wave of `p`
+/// cells per wavelength travelling along an axis (`diagonal` false) or a diagonal, in space
+/// alone (`scheme` None) or with a time integrator at `r = c·dt/dx`: leapfrog (and symplectic
+/// Euler) has `cos(ω dt) = 1 - r² μ / 2`, converged Crank–Nicolson `tan(ω dt / 2) = r √μ / 2`,
+/// where `μ = 4 Σ sin²(k_i / 2)` is the lattice's Laplacian eigenvalue. `None` where leapfrog is
+/// unstable for that wave.
+pub fn phase_speed_ratio(p: f64, diagonal: bool, scheme: Option<(Integrator, f64)>) -> Option<f64> {
+    let k = std::f64::consts::TAU / p;
+    let ki = if diagonal { k / std::f64::consts::SQRT_2 } else { k };
+    let axes = if diagonal { 2.0 } else { 1.0 };
+    let mu = axes * 4.0 * (ki / 2.0).sin().powi(2);
+    match scheme {
+        None => Some(mu.sqrt() / k),
+        Some((Integrator::CrankNicolson, r)) => Some(2.0 * (0.5 * r * mu.sqrt()).atan() / (r * k)),
+        Some((_, r)) => {
+            let c = 1.0 - 0.5 * r * r * mu;
+            (c >= -1.0).then(|| c.acos() / (r * k))
+        }
+    }
+}
+
+/// The dispersion section: the lattice (and each integrator) against the continuous wave
+/// equation, error against cells per wavelength and the cost that buys it.
+fn write_dispersion_section(md: &mut String, out: &Path, command: &str) -> Result<(), ReportError> {
+    let [speed, spacing, damping, rate] = TOYSHOP_WATER;
+    let toyshop = downpour_dsl::stability::plan_substeps(&StepRequest::new(
+        Integrator::Leapfrog,
+        speed,
+        spacing,
+        1.0 / rate,
+        damping,
+    ))
+    .map_err(|e| ReportError::Io { path: "the ToyShop's [water] plan".into(), source: std::io::Error::other(e) })?;
+    let margin_r = 0.9 * std::f64::consts::FRAC_1_SQRT_2;
+    let _ = writeln!(md, "## Water ripples: the lattice against the continuous wave equation\n");
+    let _ = writeln!(
+        md,
+        "The section before measures the integrators against the lattice's own solution; this one measures the \
+         lattice against the wave equation it discretises. A wave of P cells per wavelength runs at the phase \
+         speed c·(c_num/c); the table gives c_num/c − 1 (the phase-speed error, from the dispersion relations: \
+         space alone `μ = 4 Σ sin²(kᵢ/2)` against `|k|²`; leapfrog `cos ωdt = 1 − r²μ/2`; converged Crank–Nicolson \
+         `tan(ωdt/2) = r√μ/2`). *cost* is the work per simulated second relative to P = 4 at a fixed stable r: \
+         P times the cells per side is P² the cells and P the substeps, so P³. The ToyShop's lattice runs leapfrog \
+         at r = {tr:.4} ({ts} substeps a frame at 24 fps, 4 cm cells, c = 0.8 m/s): a 16 cm ripple is 4 cells a \
+         wavelength there.\n",
+        tr = toyshop.r,
+        ts = toyshop.substeps,
+    );
+    let _ = writeln!(
+        md,
+        "| cells per wavelength | space only, axis | space only, diagonal | leapfrog r = {tr:.3}, axis | leapfrog r = {mr:.3}, axis | crank_nicolson r = 2, axis | cost |",
+        tr = toyshop.r,
+        mr = margin_r
+    );
+    let _ = writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|");
+    let cells = [4.0, 6.0, 8.0, 12.0, 16.0, 32.0, 64.0];
+    let mut series: Vec<Series> =
+        ["space only, axis", "space only, diagonal", "leapfrog (ToyShop r), axis", "crank_nicolson r = 2, axis"]
+            .iter()
+            .map(|n| Series { name: (*n).to_owned(), points: Vec::new() })
+            .collect();
+    let fmt = |v: Option<f64>| v.map_or("unstable".to_owned(), |v| format!("{:+.2e}", v - 1.0));
+    for &p in &cells {
+        let axis = phase_speed_ratio(p, false, None);
+        let diagonal = phase_speed_ratio(p, true, None);
+        let lf = phase_speed_ratio(p, false, Some((Integrator::Leapfrog, toyshop.r)));
+        let lf_margin = phase_speed_ratio(p, false, Some((Integrator::Leapfrog, margin_r)));
+        let cn = phase_speed_ratio(p, false, Some((Integrator::CrankNicolson, 2.0)));
+        let cost = (p / 4.0).powi(3);
+        let _ = writeln!(
+            md,
+            "| {p} | {} | {} | {} | {} | {} | {cost:.0}× |",
+            fmt(axis),
+            fmt(diagonal),
+            fmt(lf),
+            fmt(lf_margin),
+            fmt(cn)
+        );
+        for (s, v) in series.iter_mut().zip([axis, diagonal, lf, cn]) {
+            if let Some(v) = v {
+                s.points.push((cost, (v - 1.0).abs().max(1e-9)));
+            }
+        }
+    }
+    let path = out.join("accuracy-ripples-dispersion.png");
+    let (xd, yd) = write_log_log(&path, &series).map_err(io(&path))?;
+    let _ = writeln!(
+        md,
+        "\n![phase-speed error against cost](accuracy-ripples-dispersion.png)\n\n*|c_num/c − 1| against the cost \
+         (relative work per simulated second, 1 at P = 4), log-log: x from 1e{} to 1e{}, y from 1e{} to 1e{}. \
+         Series: {}. Reproduce: `{command}`.*\n\nReading it: the lattice alone is slow for short waves (−10% at 4 \
+         cells, −2.5% at 8, second order in 1/P), half as much along the diagonal. Leapfrog's time error has \
+         the opposite sign and cancels part of it (exactly at r = 1 in one dimension, which the 2-D limit 1/√2 does \
+         not reach); Crank–Nicolson at a large r adds its own lag to the lattice's. A wave four cells long is the \
+         shortest the lattice holds: at the Nyquist limit of 2 cells it stands still. What it does not show: the \
+         amplitude (none of these schemes damps a wave numerically, the damping is the physical term), nor the \
+         raindrop splats, whose spectrum decides how much energy sits at 4 to 8 cells; \
+         `studies/src/water/reference.rs` checks the lattice's dispersion by running it.\n",
+        xd.0,
+        xd.1,
+        yd.0,
+        yd.1,
+        legend(&series)
+    );
+    Ok(())
 }
 
 fn finite_or_inf(v: f64) -> f64 {
@@ -168,37 +322,61 @@ pub fn write_ripple_sections(
         [256u32, 1024].iter().map(|&n| step_benchmark(device, pack, n).map(|b| (n, b))).collect::<Result<_, _>>()?;
 
     // Ripples.
-    let wave = study_wave();
+    let wave = study_wave(0.0);
     let t_end = f64::from(STUDY_FRAMES) * STUDY_FRAME_R / wave.c_over_dx;
     let _ = writeln!(md, "## Water ripples: integrators across substeps\n");
     let _ = writeln!(
         md,
         "A {n}² clamped lattice holding the standing wave of modes (3, 2), c/dx = 1 s⁻¹, run for {frames} frames of \
-         r = c·dt/dx = {fr} each (t = {t_end} s, {periods:.1} periods), split into the substeps shown. The error is the \
-         relative L∞ difference of the heights from the exact solution of the lattice equations (the lattice's \
-         dispersion relation), so it is the time integrator's error alone. CPU: the f64 reference \
-         (`studies/src/water/reference.rs`), one thread; GPU: timestamps around all substeps of the run, one \
-         submission. *growth* is the largest amplification per substep over all wavenumbers \
-         (`dsl/src/stability.rs`); above 1 the run is unstable and the runtime refuses it (Euler is run \
-         here only to show why).\n",
+         r = c·dt/dx = {fr} each (t = {t_end} s, {periods:.1} periods), split into the substeps shown; undamped, and \
+         *damped* at {damping:.4} s⁻¹, the ToyShop's 0.8 s⁻¹ in these units (its c/dx is 20 s⁻¹), whose amplitude \
+         falls to {left:.2} of the start over the run. The error is the largest difference of the heights from the \
+         exact solution of the lattice equations (the lattice's dispersion relation, damped), over the wave's \
+         amplitude at that time (its envelope, which does not pass 0 at a node of cos ωt as the heights do), so it \
+         is the time integrator's error alone. *order* is log₂ of the error's fall from the row before, per doubling \
+         of the substeps, in f64. CPU: the f64 reference (`studies/src/water/reference.rs`), one thread; GPU: \
+         timestamps around all substeps of the run, one submission. *growth* is the largest amplification per \
+         substep over all wavenumbers (`dsl/src/stability.rs`); above 1 the run is unstable and the runtime refuses \
+         it (Euler is run here only to show why). *residual* is what a Crank–Nicolson substep's Jacobi solve leaves \
+         of its first iterate's error in the slowest mode, `(r²/(1+r²))^sweeps`; the planner refuses a substep above \
+         {tol} (\"refused\").\n",
         n = STUDY_N,
         frames = STUDY_FRAMES,
         fr = STUDY_FRAME_R,
-        periods = wave.omega() * t_end / std::f64::consts::TAU
+        periods = wave.omega() * t_end / std::f64::consts::TAU,
+        damping = STUDY_DAMPING,
+        left = (-0.5 * STUDY_DAMPING * t_end).exp(),
+        tol = DEFAULT_JACOBI_TOLERANCE,
     );
-    let _ =
-        writeln!(md, "| integrator | substeps | r | growth/step | error f64 CPU | error GPU (f32) | CPU ms | GPU ms |");
-    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|");
-    for r in &rows {
+    let _ = writeln!(
+        md,
+        "| integrator | substeps | r | growth/step | residual | error f64 CPU | order | error GPU (f32) | CPU ms | GPU ms |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for (i, r) in rows.iter().enumerate() {
+        let order = match i.checked_sub(1).map(|j| &rows[j]) {
+            Some(p) if p.label == r.label && r.cpu_error.is_finite() && p.cpu_error.is_finite() => format!(
+                "{:.2}",
+                (p.cpu_error / r.cpu_error).log2() / (f64::from(r.substeps) / f64::from(p.substeps)).log2()
+            ),
+            _ => "—".to_owned(),
+        };
+        let residual = match r.residual {
+            Some(v) if v > DEFAULT_JACOBI_TOLERANCE => format!("{v:.1e} (refused)"),
+            Some(v) => format!("{v:.1e}"),
+            None => "—".to_owned(),
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} | {:.6}{} | {} | {} | {:.2} | {:.2} |",
+            "| {} | {} | {:.3} | {:.6}{} | {} | {} | {} | {} | {:.2} | {:.2} |",
             r.label,
             r.substeps,
             r.r,
             r.growth,
             if r.growth > 1.0 + GROWTH_TOLERANCE { " (unstable)" } else { "" },
+            residual,
             sci(r.cpu_error),
+            order,
             sci(r.gpu_error),
             r.cpu_ms,
             r.gpu_ms
@@ -210,6 +388,22 @@ pub fn write_ripple_sections(
             labels.push(r.label.clone());
         }
     }
+    let orders: Vec<String> = labels
+        .iter()
+        .map(|l| {
+            let series: Vec<&RippleRow> = rows.iter().filter(|r| &r.label == l).collect();
+            match measured_order(&series, |r| r.cpu_error) {
+                Some(order) => format!("{l} {order:.2}"),
+                None => format!("{l} none (no stable rows below 0.3)"),
+            }
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nMeasured order, the least-squares slope of log error against log substeps over each series' stable rows \
+         with an error below 0.3 (f64): {}.",
+        orders.join("; ")
+    );
     let series_of = |time: fn(&RippleRow) -> f64, error: fn(&RippleRow) -> f64| -> Vec<Series> {
         labels
             .iter()
@@ -244,18 +438,28 @@ pub fn write_ripple_sections(
     let _ = writeln!(
         md,
         "\nReading it: symplectic Euler and leapfrog are one scheme on two states (the same errors up to rounding) \
-         and second order: error ∝ r², a quarter per doubling of the substeps. Explicit Euler grows at every step \
-         size; on the GPU it diverges sooner than in f64 because f32 rounding seeds the fastest lattice modes, \
-         which grow most, while the f64 run starts from one pure mode. Crank–Nicolson is second order once its \
-         Jacobi solve has converged (the 8- and 32-sweep rows meet at small r); at large r the unconverged solve \
-         dominates the error, and each sweep costs one more dispatch. The GPU column takes {gpu_over_cpu:.1}× the \
-         f64 reference's time (the median over the rows); on a CPU device (lavapipe) both run on the same cores, \
-         and dispatch and barrier overheads weigh heavily on a 64² lattice.\n"
+         and second order, damped or not: the damping is exact over each substep and split symmetrically around \
+         the wave kick, so the scheme stays time-symmetric (a one-sided damping term, the form before, made damped \
+         runs first order). Explicit Euler grows at every step size without damping; on the GPU it diverges sooner \
+         than in f64 because f32 rounding seeds the fastest lattice modes, which grow most, while the f64 run \
+         starts from one pure mode. Crank–Nicolson is second order once its Jacobi solve has converged (the 8- and \
+         32-sweep rows meet at small r); at large r the unconverged solve dominates the error, which is why the \
+         planner now refuses a residual above {tol} and substeps until it holds, and each sweep costs one more \
+         dispatch. The GPU column takes {gpu_over_cpu:.1}× the f64 reference's time (the median over the rows); on a \
+         CPU device (lavapipe) both run on the same cores, and dispatch and barrier overheads weigh heavily on a \
+         64² lattice.\n\nWhat it does not show: one smooth mode on a small clamped lattice, not the reflective \
+         256² lattice with raindrop splats the scenes run (whose energy sits in short waves, where the lattice's \
+         own dispersion, the next section, matters more than the integrator's); and the time error alone, against \
+         the lattice's solution, not against the continuous wave equation.\n",
+        tol = DEFAULT_JACOBI_TOLERANCE,
     );
+
+    write_dispersion_section(md, out, command)?;
 
     // Benchmark.
     let _ = writeln!(md, "## Benchmark: one ripple step\n");
-    let _ = writeln!(md, "Leapfrog, reflective, one substep; GPU time from timestamps averaged over 20 substeps; CPU time of the f64 reference (one thread). Not a test: a number about speed lives here.\n");
+    let _ = writeln!(md, "Leapfrog, reflective, one substep; GPU time from timestamps averaged over 20 substeps; CPU time of the f64 reference (one thread). Not a test: a number about speed lives here. What it does not show: Crank–Nicolson (sweeps + 2 \
+         dispatches a substep), the seeding and normal passes, and any device but the one named above.\n");
     let _ = writeln!(md, "| lattice | GPU ms/step | f64 CPU ms/step | CPU / GPU |");
     let _ = writeln!(md, "|---|---:|---:|---:|");
     for (n, (gpu, cpu)) in &bench {
@@ -270,33 +474,73 @@ pub fn write_ripple_sections(
 pub fn write_encoding_sections(md: &mut String, out: &Path, command: &str) -> Result<(), ReportError> {
     let _ = writeln!(md, "\n## HDR encodings: quantisation error against memory\n");
     const SAMPLES: usize = 20_000;
+    let sets = [
+        (ColourSet::Independent, 1e-3f32),
+        (ColourSet::Greys, 1e-3),
+        (ColourSet::BoundedRatio(4.0), 1e-3),
+        (ColourSet::BoundedRatio(4.0), 0.05),
+    ];
     let _ = writeln!(
         md,
-        "{SAMPLES} colours with channels log-uniform in [1e-3, 16] (a low-discrepancy sequence), each encoded, \
-         quantised to its texel format and decoded with the Rust mirrors of `includes/hdr.glsl` \
-         (`studies/src/water/encodings.rs`); RGBS and RGBM with range 16. Relative error per channel.\n"
+        "{SAMPLES} colours of each set, encoded, quantised to the texel format and decoded with the Rust mirrors of \
+         `includes/hdr.glsl` (`studies/src/water/encodings.rs`); RGBS and RGBM with range 16, the lightmaps' range. \
+         The sets: *independent channels*, each log-uniform in [1e-3, 16] (most colours then have channel ratios \
+         above 10, which no shared-scale encoding holds: it is the hardest set, not a typical one); *greys*, r = g = b \
+         log-uniform; *channel ratio <= 4*, the brightest channel log-uniform and the others below it by a factor \
+         log-uniform in [1, 4], as lit surfaces and lamps are, from 1e-3 and from 0.05 (the floor below which the \
+         tone map shows nothing distinct at the corner's exposure). Per channel: `max |Δc|/c` and its mean; \
+         luminance-weighted: `Σ wᵢ|Δcᵢ| / Y` (Rec. 709 weights), where a dim channel beside a bright one counts by \
+         its share of the light.\n"
     );
-    let _ = writeln!(md, "| encoding | bytes/texel | max relative error | mean relative error |");
-    let _ = writeln!(md, "|---|---:|---:|---:|");
+    let _ = writeln!(md, "| encoding | bytes/texel | colours | from | max per channel | mean per channel | max luminance-weighted | mean luminance-weighted |");
+    let _ = writeln!(md, "|---|---:|---|---:|---:|---:|---:|---:|");
     let mut hdr_series = Vec::new();
     for enc in HdrEncoding::ALL {
-        let (max, mean) = encodings::hdr_error(enc, 1e-3, 16.0, 16.0, SAMPLES);
-        let _ = writeln!(md, "| {} | {} | {} | {} |", enc.name(), enc.bytes_per_texel(), sci(max), sci(mean));
         let bytes = f64::from(enc.bytes_per_texel());
-        hdr_series.push(Series { name: enc.name().to_owned(), points: vec![(bytes, mean), (bytes * 1.02, max)] });
+        let mut points = Vec::new();
+        for (set, lo) in sets {
+            let e = encodings::hdr_errors(enc, set, lo, 16.0, 16.0, SAMPLES);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {lo} | {} | {} | {} | {} |",
+                enc.name(),
+                enc.bytes_per_texel(),
+                set.name(),
+                sci(e.channel_max),
+                sci(e.channel_mean),
+                sci(e.luminance_max),
+                sci(e.luminance_mean)
+            );
+            if set == ColourSet::BoundedRatio(4.0) && lo > 1e-2 {
+                points = vec![(bytes, e.luminance_mean), (bytes * 1.02, e.luminance_max)];
+            }
+        }
+        hdr_series.push(Series { name: enc.name().to_owned(), points });
     }
+    let grey = |enc| encodings::hdr_errors(enc, ColourSet::Greys, 1e-3, 16.0, 16.0, SAMPLES);
+    let dim_grey = encodings::hdr_errors(HdrEncoding::Rgbs, ColourSet::Greys, 1e-3, 0.01, 16.0, 2_000);
     let path = out.join("accuracy-hdr.png");
     let (_, yd) = write_log_log(&path, &hdr_series).map_err(io(&path))?;
     let _ = writeln!(
         md,
-        "\n![HDR error against bytes per texel](accuracy-hdr.png)\n\n*Relative error (mean, then max, a short segment \
-         per encoding) against bytes per texel (4 and 8), log-log, y from 1e{} to 1e{}. Series: {}. Reproduce: \
-         `{command}`.* RGBS and RGBM \
-         share one scale per texel, so a dim channel beside a bright one keeps few bits: their maximum error is large \
-         where the colour is saturated. RGB9E5 shares an exponent; half float has one per channel.\n",
+        "\n![HDR error against bytes per texel](accuracy-hdr.png)\n\n*Luminance-weighted error on colours of channel \
+         ratio <= 4 from 0.05 (mean, then max, a short segment per encoding) against bytes per texel (4 and 8), \
+         log-log, y from 1e{} to 1e{}. Series: {}. Reproduce: `{command}`.*\n\nReading it: RGBS and RGBM share one \
+         scale per texel, so a dim channel beside a bright one keeps few bits: on independent channels every \
+         shared-scale encoding loses some channel entirely (maximum 1.0), which says nothing about the colours a \
+         scene holds. On bounded ratios they separate: RGB9E5's shared exponent keeps 9 bits for the brightest \
+         channel; RGBM's multiplier is finer than RGBS's four scales. Dim greys are RGBS's weak point: its smallest \
+         scale is 1, so a grey at 1e-3 is 1 code of 1023 and greys in [1e-3, 1e-2] are off by up to {dim:.0}% \
+         (mean {dim_mean:.0}%), against {e9:.1}% for RGB9E5 and {half:.2}% for half floats over all greys. What it does \
+         not show: the banding those codes make after the tone map, nor the bilinear filtering of encoded texels \
+         (RGBS and RGBM filter the scale with the colour, which is not linear).\n",
         yd.0,
         yd.1,
-        legend(&hdr_series)
+        legend(&hdr_series),
+        dim = 100.0 * dim_grey.channel_max,
+        dim_mean = 100.0 * dim_grey.channel_mean,
+        e9 = 100.0 * grey(HdrEncoding::Rgb9e5).channel_max,
+        half = 100.0 * grey(HdrEncoding::Half).channel_max,
     );
 
     // Fog.
@@ -319,7 +563,8 @@ pub fn write_encoding_sections(md: &mut String, out: &Path, command: &str) -> Re
         md,
         "\nThe linear ramp is clear before `start` and opaque after `end`; exponential extinction is neither, so \
          no density makes them agree to better than the differences above: a match at both ends is impossible, \
-         and the ramp is a stylised, cheaper stand-in, not an approximation that converges.\n"
+         and the ramp is a stylised, cheaper stand-in, not an approximation that converges. What it does not \
+         show: height fog, in-scattering of the lamps, or the cost (both are a few ALU operations a pixel).\n"
     );
 
     Ok(())

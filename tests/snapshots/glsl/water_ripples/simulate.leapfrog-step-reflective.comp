@@ -83,7 +83,7 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "water_ripples.glsl"
 
-#line 49 "materials/water/water_ripples.toml"
+#line 52 "materials/water/water_ripples.toml"
 void kernel(uvec3 id) {
     ivec2 n = ivec2(dispatch.size.xy);
     ivec2 p = ivec2(id.xy);
@@ -95,40 +95,43 @@ void kernel(uvec3 id) {
     float damping = dispatch.args.z;
     float a = damping * dt;   // damping per substep
     float r2 = k * dt * dt;   // (c dt / dx)^2
+    float half_decay = exp(-0.5 * a);   // the velocity's exact damping over half a substep
 #if PHASE == PHASE_STEP
     vec2 s = imageLoad(state, p).rg;
     float lap = ripple_laplacian(state, p, n, s.r);
 #if INTEGRATOR == INTEGRATOR_EULER
     vec2 next = vec2(s.r + dt * s.g, s.g + dt * (k * lap - damping * s.g));
 #elif INTEGRATOR == INTEGRATOR_SYMPLECTIC_EULER
-    float v = (s.g + dt * k * lap) / (1.0 + a);
+    float v = half_decay * (half_decay * s.g + dt * k * lap);
     vec2 next = vec2(s.r + dt * v, v);
 #else
     // Leapfrog's state implies its step: dt = 0 is no step at all, not a zero-length one.
-    vec2 next = dt > 0.0 ? vec2(s.r + (s.r - s.g + r2 * lap) / (1.0 + a), s.r) : s;
+    vec2 next = dt > 0.0 ? vec2(s.r + half_decay * (half_decay * (s.r - s.g) + r2 * lap), s.r) : s;
 #endif
     imageStore(state_next, p, vec4(next, 0.0, 0.0));
 #elif PHASE == PHASE_CN_RHS
     // Crank-Nicolson is solved for the increment d = z' - z rather than z' itself, so that no
-    // step cancels z' against z in f32: (1 + a) d - (r2 / 4) lap d = (1 + a/2) dt v + (r2 / 2) lap z.
+    // step cancels z' against z in f32: d - (r2 / 4) lap d = dt v_h + (r2 / 2) lap z, with v_h the
+    // velocity damped over the first half of the substep.
     vec2 s = imageLoad(state, p).rg;
     float lap = ripple_laplacian(state, p, n, s.r);
-    float rhs = (1.0 + 0.5 * a) * dt * s.g + 0.5 * r2 * lap;
-    // First iterate: the increment without the wave term, exact for any damping.
-    float guess = dt * s.g * (1.0 + 0.5 * a) / (1.0 + a);
+    float rhs = dt * half_decay * s.g + 0.5 * r2 * lap;
+    // First iterate: the increment without the wave term.
+    float guess = dt * half_decay * s.g;
     imageStore(iterate_out, p, vec4(guess, rhs, 0.0, 0.0));
 #elif PHASE == PHASE_CN_JACOBI
     // The increment is 0 beyond a clamped rim and mirrored at a reflective edge, like heights.
     vec2 it = imageLoad(iterate_in, p).rg;
     float nb = ripple_neighbour_sum(iterate_in, p, n);
-    float d = (it.g + 0.25 * r2 * nb) / (1.0 + a + r2);
+    float d = (it.g + 0.25 * r2 * nb) / (1.0 + r2);
     imageStore(iterate_out, p, vec4(d, it.g, 0.0, 0.0));
 #else
     vec2 s = imageLoad(state, p).rg;
     float d = imageLoad(iterate_in, p).r;
     // v' from 2 (z' - z) / dt - v: with a fixed number of sweeps this stays neutral, where the
     // velocity equation (the Laplacian of an unconverged z') would amplify the solve's error.
-    float v = dt > 0.0 ? 2.0 * d / dt - s.g : s.g;
+    // Then the second half of the damping.
+    float v = dt > 0.0 ? half_decay * (2.0 * d / dt - half_decay * s.g) : s.g;
     imageStore(state_next, p, vec4(s.r + d, v, 0.0, 0.0));
 #endif
 }
