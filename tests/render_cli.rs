@@ -326,3 +326,58 @@ fn malformed_meshes_and_huge_textures_fail_the_render() {
         assert!(!out.exists(), "{case}: a failed render wrote its output");
     }
 }
+
+/// Paths that name something other than a regular file: a named pipe as the pack (whose open
+/// would wait for a writer forever), `/dev/zero` as the pack (which never ends), a directory as
+/// the pack, a pipe as a mesh. Each is refused at once, exit 1, naming what it is; the command
+/// runs under `timeout` so a regression fails instead of hanging the suite.
+#[test]
+fn pipes_devices_and_directories_are_refused_where_a_file_is_expected() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe");
+    let made = Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
+    let fifo = fifo.to_string_lossy().into_owned();
+    let out = dir.path().join("out");
+    let out_arg = out.to_string_lossy().into_owned();
+    let run = |args: &[&str]| {
+        Command::new("timeout").arg("60").arg(bin()).args(args).output().expect("run downpour under timeout")
+    };
+    let scene = "scenes/test_plane/scene.toml";
+    let mut cases: Vec<(Vec<&str>, String)> = vec![
+        (vec!["render", scene, "--pack", "/dev/zero", "--out", &out_arg], "it is a device, not a regular file".into()),
+        (vec!["inspect", "/dev/zero"], "it is a device, not a regular file".into()),
+        (vec!["render", scene, "--pack", "scenes", "--out", &out_arg], "it is a directory, not a regular file".into()),
+    ];
+    if made {
+        cases.push((
+            vec!["render", scene, "--pack", &fifo, "--out", &out_arg],
+            "it is a named pipe (FIFO), not a regular file".into(),
+        ));
+    }
+    for (args, needle) in &cases {
+        let output = run(args);
+        let stderr = stderr_of(&output);
+        assert_eq!(output.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(needle.as_str()), "{args:?}: {stderr}");
+        assert!(!out.exists(), "{args:?} wrote its output");
+    }
+    if made {
+        // A pipe as a mesh: a copy of the plane's scene whose `meshes/plane.obj` is a pipe.
+        let plane = common::repo().join("scenes/test_plane");
+        let copy = dir.path().join("plane");
+        fs::create_dir_all(copy.join("meshes")).unwrap();
+        fs::create_dir_all(copy.join("lightmaps")).unwrap();
+        for entry in fs::read_dir(plane.join("lightmaps")).unwrap() {
+            let path = entry.unwrap().path();
+            fs::copy(&path, copy.join("lightmaps").join(path.file_name().unwrap())).unwrap();
+        }
+        assert!(Command::new("mkfifo").arg(copy.join("meshes/plane.obj")).status().unwrap().success());
+        let scene = copy.join("scene.toml");
+        fs::copy(plane.join("scene.toml"), &scene).unwrap();
+        let output = run(&["render", &scene.to_string_lossy(), "--out", &out_arg]);
+        let stderr = stderr_of(&output);
+        assert_eq!(output.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains("it is a named pipe (FIFO), not a regular file"), "{stderr}");
+        assert!(!out.exists());
+    }
+}

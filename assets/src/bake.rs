@@ -136,7 +136,9 @@ fn load_world_meshes(scene: &Scene) -> Result<Vec<WorldMesh>, Diagnostics> {
     for o in &scene.objects {
         let span: Range<usize> = o.spans.mesh.clone();
         let fail = |msg: String| Diagnostic::at(&scene.file, span.clone(), msg).with_label("this mesh");
-        let text = match std::fs::read_to_string(&o.mesh) {
+        let text = match downpour_dsl::files::read_regular(&o.mesh, downpour_dsl::files::MAX_MESH_BYTES)
+            .map(|bytes| String::from_utf8_lossy(&bytes).into_owned())
+        {
             Ok(t) => t,
             Err(e) => {
                 diags.push(fail(format!("object `{}`: cannot read mesh `{}`: {e}", o.name, o.mesh.display())));

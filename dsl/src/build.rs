@@ -97,7 +97,8 @@ impl Library {
 
 /// Read one source file, or a diagnostic naming it.
 pub fn read_source(path: &Path, name: &str) -> Result<Arc<SourceFile>, Diagnostic> {
-    let bytes = fs::read(path).map_err(|e| Diagnostic::in_file(name, path, format!("cannot read file: {e}")))?;
+    let bytes = crate::files::read_regular(path, crate::files::MAX_SOURCE_BYTES)
+        .map_err(|e| Diagnostic::in_file(name, path, format!("cannot read file: {e}")))?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let offset = e.utf8_error().valid_up_to();
         let text = String::from_utf8_lossy(e.as_bytes()).into_owned();

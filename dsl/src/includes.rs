@@ -66,7 +66,7 @@ impl IncludeLibrary {
                 }
                 _ => {}
             }
-            let bytes = match fs::read(&path) {
+            let bytes = match crate::files::read_regular(&path, crate::files::MAX_SOURCE_BYTES) {
                 Ok(b) => b,
                 Err(e) => {
                     diags.push(Diagnostic::in_file(&display, &path, format!("cannot read include: {e}")));

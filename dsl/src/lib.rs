@@ -23,6 +23,7 @@ pub mod compile;
 pub mod diagnostic;
 pub mod effect;
 pub mod effect_parse;
+pub mod files;
 pub mod frame;
 pub mod includes;
 pub mod key;

@@ -308,7 +308,8 @@ impl Pack {
 
     pub fn read(path: &Path) -> Result<Pack, PackError> {
         let shown = path.display().to_string();
-        let bytes = fs::read(path).map_err(|source| PackError::Io { path: shown.clone(), source })?;
+        let bytes = crate::files::read_regular(path, crate::files::MAX_PACK_BYTES)
+            .map_err(|source| PackError::Io { path: shown.clone(), source })?;
         Pack::from_bytes(&bytes, &shown)
     }
 

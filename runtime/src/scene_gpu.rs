@@ -51,7 +51,8 @@ impl MeshData {
     /// and a vertex that is not finite are errors at their line, not dropped or drawn.
     pub fn load_obj(path: &Path) -> Result<Self, AssetError> {
         let bad = |reason: String| AssetError::Mesh { path: path.to_owned(), reason };
-        let text = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+        let text = downpour_dsl::files::read_regular(path, downpour_dsl::files::MAX_MESH_BYTES)
+            .map_err(|e| bad(e.to_string()))?;
         check_obj_lines(&String::from_utf8_lossy(&text)).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
         let options = tobj::LoadOptions { triangulate: true, single_index: true, ..tobj::LoadOptions::default() };
         let (models, _) = tobj::load_obj(path, &options)
@@ -187,7 +188,7 @@ pub fn builtin(name: &str) -> Option<[u8; 4]> {
 
 pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
     let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
-    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let file = downpour_dsl::files::open_regular(path).map_err(|e| fail(e.to_string()))?;
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = decoder.read_info().map_err(|e| fail(e.to_string()))?;

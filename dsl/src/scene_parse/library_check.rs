@@ -93,10 +93,17 @@ pub fn check_against_library(scene: &Scene, library: &Library) -> Result<(), Dia
 
 impl Cx {
     fn file_exists(&mut self, path: &Path, span: Range<usize>, object: &str) {
-        if !path.is_file() {
-            let d = self.error(span, format!("object `{object}`: file `{}` does not exist", path.display()));
-            d.label = Some("no such file".into());
-            d.hint = Some("paths are relative to the scene file's folder".into());
+        match crate::files::open_regular(path) {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let d = self.error(span, format!("object `{object}`: file `{}` does not exist", path.display()));
+                d.label = Some("no such file".into());
+                d.hint = Some("paths are relative to the scene file's folder".into());
+            }
+            Err(e) => {
+                let d = self.error(span, format!("object `{object}`: file `{}`: {e}", path.display()));
+                d.label = Some("not a file to read".into());
+            }
         }
     }
 
@@ -133,14 +140,22 @@ impl Cx {
                              copy the texture in, or use a built-in: {}",
                             BUILTIN_TEXTURES.join(", ")
                         ));
-                    } else if !path.is_file() {
-                        let d = self
-                            .error(span, format!("texture `{}` of parameter `{name}` does not exist", path.display()));
-                        d.label = Some("no such file".into());
-                        d.hint = Some(format!(
-                            "a path relative to the scene folder, or a built-in: {}",
-                            BUILTIN_TEXTURES.join(", ")
-                        ));
+                    } else if let Err(e) = crate::files::open_regular(&path) {
+                        if e.kind() == std::io::ErrorKind::NotFound {
+                            let d = self.error(
+                                span,
+                                format!("texture `{}` of parameter `{name}` does not exist", path.display()),
+                            );
+                            d.label = Some("no such file".into());
+                            d.hint = Some(format!(
+                                "a path relative to the scene folder, or a built-in: {}",
+                                BUILTIN_TEXTURES.join(", ")
+                            ));
+                        } else {
+                            let d =
+                                self.error(span, format!("texture `{}` of parameter `{name}`: {e}", path.display()));
+                            d.label = Some("not a file to read".into());
+                        }
                     }
                 }
             }

@@ -42,7 +42,8 @@ impl PipelineCache {
 
     /// A cache seeded from `path` when it holds data for this device; otherwise empty.
     pub fn load(device: &Device, path: &Path) -> Result<Self> {
-        let data = match std::fs::read(path) {
+        // A cache is never larger than a pack of SPIR-V would make it.
+        let data = match downpour_dsl::files::read_regular(path, downpour_dsl::files::MAX_PACK_BYTES) {
             Ok(data) => data,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Self::new(device),
             Err(source) => return Err(RuntimeError::Io { path: path.to_owned(), source }),
