@@ -16,7 +16,7 @@ use std::time::Instant;
 use downpour_dsl::pack::Pack;
 
 use super::encodings::{self, ColourSet, HdrEncoding};
-use super::plot::{legend, write_log_log, Series};
+use super::plot::{legend, write_log_log_labelled, PlotLabels, Series};
 use super::reference::{ReferenceLattice, StandingWave, StepArgs};
 use super::simulation::{RippleDesc, RippleSimulation};
 use super::stability::{
@@ -246,7 +246,12 @@ fn write_dispersion_section(md: &mut String, out: &Path, command: &str) -> Resul
         }
     }
     let path = out.join("accuracy-ripples-dispersion.png");
-    let (xd, yd) = write_log_log(&path, &series).map_err(io(&path))?;
+    let labels = PlotLabels {
+        title: "Phase-speed error against cost",
+        x: "cost (relative work per simulated second, 1 at P = 4)",
+        y: "|c_num/c − 1|",
+    };
+    let (xd, yd) = write_log_log_labelled(&path, &series, &labels).map_err(io(&path))?;
     let _ = writeln!(
         md,
         "\n![phase-speed error against cost](accuracy-ripples-dispersion.png)\n\n*|c_num/c − 1| against the cost \
@@ -413,12 +418,23 @@ pub fn write_ripple_sections(
             })
             .collect()
     };
-    for (file, what, series) in [
-        ("accuracy-ripples-gpu.png", "GPU ms (timestamps)", series_of(|r| r.gpu_ms, |r| r.gpu_error)),
-        ("accuracy-ripples-cpu.png", "f64 CPU ms", series_of(|r| r.cpu_ms, |r| r.cpu_error)),
+    for (file, what, title, series) in [
+        (
+            "accuracy-ripples-gpu.png",
+            "GPU ms (timestamps)",
+            "Ripple error against GPU time (f32, on the device)",
+            series_of(|r| r.gpu_ms, |r| r.gpu_error),
+        ),
+        (
+            "accuracy-ripples-cpu.png",
+            "f64 CPU ms",
+            "Ripple error against CPU time (the f64 reference)",
+            series_of(|r| r.cpu_ms, |r| r.cpu_error),
+        ),
     ] {
         let path = out.join(file);
-        let (xd, yd) = write_log_log(&path, &series).map_err(io(&path))?;
+        let labels = PlotLabels { title, x: what, y: "height error / amplitude (diverged: 10³)" };
+        let (xd, yd) = write_log_log_labelled(&path, &series, &labels).map_err(io(&path))?;
         let _ = writeln!(
             md,
             "\n![error against {what}]({file})\n\n*Error against {what}, log-log: x from 1e{} to 1e{} ms, y from 1e{} to \
@@ -520,7 +536,12 @@ pub fn write_encoding_sections(md: &mut String, out: &Path, command: &str) -> Re
     let grey = |enc| encodings::hdr_errors(enc, ColourSet::Greys, 1e-3, 16.0, 16.0, SAMPLES);
     let dim_grey = encodings::hdr_errors(HdrEncoding::Rgbs, ColourSet::Greys, 1e-3, 0.01, 16.0, 2_000);
     let path = out.join("accuracy-hdr.png");
-    let (_, yd) = write_log_log(&path, &hdr_series).map_err(io(&path))?;
+    let labels = PlotLabels {
+        title: "HDR error against bytes per texel (channel ratio ≤ 4, from 0.05)",
+        x: "bytes per texel",
+        y: "luminance-weighted error (mean, then max)",
+    };
+    let (_, yd) = write_log_log_labelled(&path, &hdr_series, &labels).map_err(io(&path))?;
     let _ = writeln!(
         md,
         "\n![HDR error against bytes per texel](accuracy-hdr.png)\n\n*Luminance-weighted error on colours of channel \
