@@ -159,7 +159,10 @@ fn write_gpu_section(md: &mut String, command: &str, device: &Device, rows: Opti
     let all_identical = rows.iter().all(|(_, c)| c.identical_frames == c.frames);
     let _ = writeln!(
         md,
-        "\n{}\n",
+        "\n{} What it does not show: another device than {} (whose `exp` and `sin` may round differently), another \
+         pane than {}² cells from dry at 24 fps with the defaults but for what each row changes, a friction \
+         map other than the white one, the wipers, or the seeds of the tables below (only the library's hashes run \
+         on the GPU); the kernels are dispatched on their own, not inside a rendered frame.\n",
         if all_identical {
             "Every run is identical to the bit in every mass and in the ledger at every frame: the choices (start, \
              direction, rain, size) agree, and the speeds, which go through the device's `exp`, differ by a few f32 \
@@ -168,7 +171,9 @@ fn write_gpu_section(md: &mut String, command: &str, device: &Device, rows: Opti
             "Where a run is not identical to the end, a speed rounded differently by the device's `exp` or `sin` \
              changed a choice (a drop left its cell a step sooner or later) and the two lattices went their own \
              ways from there: statistics, not cells, are what the tables below compare."
-        }
+        },
+        info.name,
+        128
     );
 }
 
@@ -383,7 +388,12 @@ fn write_step_section(
          imbalance {imbalance} µg). The cost is in proportion to the steps: the reference takes {cost_ratio:.0}× \
          one substep's CPU time. The effect's default of {} substeps is the cheapest step that keeps drops under a \
          cell a step at this lattice, friction and frame rate; a finer lattice or lighter friction (v_t = g / k at most) needs \
-         v_t · dt / (pane height / lattice) < 1, that is substeps > v_t · lattice / (pane height · fps).\n",
+         v_t · dt / (pane height / lattice) < 1, that is substeps > v_t · lattice / (pane height · fps). What it \
+         does not show: the lattice against real water on glass (the reference is the same lattice at {} substeps), \
+         or a pane or frame rate other than this one ({:.0} m × {:.0} m, {}² cells, vertical, the effect's defaults \
+         of friction, static mass and rain, no wipers, {fps} fps); the tables run on the CPU mirror, and the CPU \
+         times are one thread of one machine. The lag table is a lone drop on uniform friction, with no trail, no \
+         rain and no merging, held against the lattice's own speed law.\n",
         fps,
         pane.friction_rate / fps,
         lag.iter().filter(|r| r.substeps == 1).map(|r| r.cells_per_step).fold(0.0, f64::max),
@@ -394,6 +404,10 @@ fn write_step_section(
         uncapped_worst,
         study.seeds,
         Pane::default().substeps,
+        study.reference,
+        pane.pane_size[0],
+        pane.pane_size[1],
+        pane.columns,
     );
     Ok(())
 }
@@ -481,7 +495,11 @@ fn write_drift_section(
              against: the per-step figure falls with the length of the run. A GPU would keep the naive ledger \
              with float atomics, whose rounding is far worse than the lattice's ({} here). In f64 the naive drift \
              is f64 rounding. Small as it is, the naive drift is a number that has to be watched; the library's is \
-             zero by construction, and the split has another cost: it smears every moving drop over three cells.\n",
+             zero by construction, and the split has another cost: it smears every moving drop over three cells. \
+             What it does not show: another run than this one ({DRIFT_LATTICE}² cells at the defaults, the \
+             library's hashes, {DRIFT_STEPS} steps on the CPU mirror), the wipers (their column of the ledger stays \
+             0), or the naive ledger under real float atomics: its last column adds in one fixed order on the CPU, \
+             so the order a GPU's atomics land in, and the spread that gives, is not measured.\n",
             drift.iter().filter(|r| r.ledger_drift.is_none()).map(|r| r.largest_cell).fold(0.0, f64::max),
             gpu.map_or(String::new(), |g| format!(
                 "; so does the kernels' own ledger on {} over the same {} steps (largest imbalance after any frame: {} \
@@ -561,11 +579,17 @@ fn write_stiff_section(md: &mut String, command: &str, stiff: &[StiffRow]) {
          pass it, so they creep and nothing drains ({} µg). No run has a bad cell or a speed past its terminal, \
          and every ledger balances. Explicit Euler at k·dt = {EULER_KDT} leaves the terminal speed by a factor of \
          99 a step, with alternating sign: a negative speed after two steps, {} × terminal after six. Clamping \
-         it at 0 as `droplet_speed` does would not save it: it would jump between 0 and 100 × terminal.\n",
+         it at 0 as `droplet_speed` does would not save it: it would jump between 0 and 100 × terminal. What it \
+         does not show: accuracy (the first table checks that every value stays in range, not the runs against a \
+         reference), other friction rates than the {} above, or another pane and step than the step-size study's \
+         (one run each, the library's hashes, on the CPU mirror); the Euler table is one drop of 6000 µg at one \
+         k·dt for {} steps.\n",
         zero.map_or("–".to_owned(), |r| format!("{:.1}", r.max_speed)),
         stiffest.map_or("–".to_owned(), |r| sci(r.kdt)),
         stiffest.map_or("–".to_owned(), |r| sci(r.speed_bound)),
         stiffest.map_or(0, |r| r.drained),
-        euler.last().map_or("–".to_owned(), |r| sci(r.euler))
+        euler.last().map_or("–".to_owned(), |r| sci(r.euler)),
+        stiff.len(),
+        euler.len()
     );
 }

@@ -382,9 +382,15 @@ pub fn write_sections(
          the velocity the same way and shares its limits. Implicit Euler is stable at any step but first order: its \
          velocity error peaks at k·dt of 1 to 3 (about 20%) and falls again for stiffer drag, where the drop spends \
          less of the run approaching terminal velocity. With the exact update, the step is chosen for the frame, \
-         never for stability.\n",
+         never for stability. What it does not show: the error of the law itself (every method is held against \
+         the solution of the same linear law; the next section holds it against quadratic drag), a drag rate other \
+         than {DEFAULT_K}/s in the second table (one drop size) or a step other than 1/60 s in the first, a drop \
+         that does not start from rest, or a wind that changes during the fall; the Euler variants run only in f64 \
+         on the CPU. The GPU column is the include in a kernel of its own on one device ({}), not the rest of \
+         `rain_simulate` (birth, the occlusion test, recycling).\n",
         sci(gpu_worst),
-        sci(exact_f64_worst)
+        sci(exact_f64_worst),
+        device.info().name
     );
 
     // Quadratic drag.
@@ -457,13 +463,17 @@ pub fn write_sections(
          model's error at any step up to a quarter of a second, but becomes unstable past dt = 1/k and, like every \
          explicit method, has a stiff limit the exact linear update does not. Once a drop is at terminal velocity \
          the two laws agree, and the rain effect births every drop there: the difference lives in the first second \
-         of a fall from rest (or after a gust).\n",
+         of a fall from rest (or after a gust). What it does not show: a drop in a wind or of another size (the \
+         closed form holds straight down from rest, so only a terminal speed of {:.3} m/s with no horizontal \
+         motion is compared), a gust met at terminal velocity, or an integrator on the quadratic law other than \
+         explicit Euler in f64; the reference is the quadratic law with a constant c, not a measured drop.\n",
         xd.0,
         xd.1,
         yd.0,
         yd.1,
         legend(&quad_series),
-        sci(model)
+        sci(model),
+        drop.terminal_speed
     );
 
     // Cost.
@@ -491,12 +501,17 @@ pub fn write_sections(
             md,
             "\nThe exact update costs an `exp` more than Euler's multiply-adds (and a branch for the series): \
              {extra:.1} ns a drop more on the CPU in f32, {:.0} µs a frame for the chapter's 15,000 drops{}. It buys \
-             every row above.\n",
+             every row above. What it does not show: the cost of a frame of the effect. The CPU figures are one \
+             thread of the machine that ran this report, the GPU figures one device ({}) running the update alone \
+             with its state in registers, without `rain_simulate`'s memory traffic, occlusion test and recycling or \
+             the draw; symplectic and implicit Euler have no GPU figure, and the medians are given without their \
+             spread.\n",
             extra * 15_000.0 / 1e3,
             match (exact.gpu, euler.gpu) {
                 (Some(e), Some(u)) => format!("; on the GPU here {:.2}× Euler's time", e / u.max(1e-9)),
                 _ => String::new(),
-            }
+            },
+            device.info().name
         );
     }
 
@@ -615,7 +630,11 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
          swept test sees the path between frames; the column tests let drops cut the downwind corner (*clipped an \
          edge*, in proportion to the wind's drift per frame). The column's shadow is vertical, so it also stops \
          wind-blown drops that would pass under the awning's upwind edge (*stopped though missing*, counted over the \
-         metre followed below it; the texels' reach past the edges adds a little).\n",
+         metre followed below it; the texels' reach past the edges adds a little). What it does not show: one \
+         collider alone in one overhead map of {:.1} cm texels, a horizontal slab {:.0} cm thick (walls, slopes, \
+         thicker roofs and occluders under one another are not tried), drops of one terminal velocity (the default \
+         drag and wind: one drop size, straight paths, no gusts) at the three frame rates above, and the map and \
+         the tests mirrored on the CPU in f64, not the GPU's rasterised depth map or `rain_occluded` run in f32.\n",
         100.0 * thickness,
         100.0 * shortest,
         100.0 * longest,
@@ -626,5 +645,7 @@ fn write_tunnelling(md: &mut String, setup: &TunnellingSetup, tunnels: &[Tunnell
         100.0 * (setup.compared_bias - thickness),
         compared.1,
         compared.0,
+        100.0 * texel,
+        100.0 * thickness,
     );
 }
