@@ -453,7 +453,9 @@ fn the_layers_are_lit_as_the_raindrops_are() {
         std::fs::create_dir_all(dir.join("effects")).unwrap();
         let text = std::fs::read_to_string(repo().join("scenes/rain/scene.toml")).unwrap();
         let objects = text.split("\n[effects.").next().unwrap().replace("\"../", "\"../../scenes/");
-        let objects = objects.replacen("[scene]\n", "[scene]\nlibrary = [\"effects\"]\n", 1);
+        let objects = objects
+            .replacen("[scene]\n", "[scene]\nlibrary = [\"effects\"]\n", 1)
+            .replace("root = \"..\"", "root = \"../..\"");
         let scene_text = format!(
             "{objects}\n[[lights]]\nkind = \"{kind}\"\nshadow = true\nbake = false\ncolor = [0.8, 0.9, 1.0]\n\
              intensity = 3.0\n{extra}\n\n[effects.street]\nshadows = false\n\n[effects.tonemap]\n\n[effects.lights_agree]\n"

@@ -334,6 +334,7 @@ fn a_reflection_view_mirrors_and_stretches_the_lamp() {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(dir.join("effects")).unwrap();
         let scene_text = r#"[scene]
+root = "../.."
 name = "mirror"
 resolution = [128, 128]
 frames = 1
@@ -448,7 +449,7 @@ fn a_cube_view_renders_the_six_faces_around_a_point() {
         )
     };
     let scene_text = format!(
-        "[scene]\nname = \"cube\"\nresolution = [128, 16]\nframes = 1\nlibrary = [\"effects\"]\n\n[camera]\nfov = 50\n\n\
+        "[scene]\nroot = \"../..\"\nname = \"cube\"\nresolution = [128, 16]\nframes = 1\nlibrary = [\"effects\"]\n\n[camera]\nfov = 50\n\n\
          [[camera.keys]]\ntime = 0.0\nposition = [0.0, 1.0, -8.0]\ntarget = [0.0, 1.0, 0.0]\n\n{}{}{}\
          [effects.street]\nshadows = false\n\n[effects.tonemap]\n\n[effects.surroundings]\n",
         box_object("red", [3.0, 1.0, 0.5], [1.0, 0.0, 0.0]),

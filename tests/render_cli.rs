@@ -263,7 +263,7 @@ fn without_a_library_render_checks_against_the_pack_and_says_so() {
         &[
             "note: no material library at",
             "parameter overrides unchecked",
-            "unknown_material/scene.toml:17:1",
+            "unknown_material/scene.toml:18:1",
             "uses material `wet_pavment`, which the shader pack does not contain",
         ],
     );

@@ -297,6 +297,7 @@ writes = ["final"]
             .unwrap()
             .replace("meshes/", "../test_plane/meshes/")
             .replace("lightmaps/", "../test_plane/lightmaps/")
+            .replacen("[scene]\n", "[scene]\nroot = \"..\"\n", 1)
     ));
     let plan = build::plan_for_scene(lib, &s, 1000).unwrap();
     let tonemaps: Vec<String> = plan

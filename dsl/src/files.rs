@@ -108,3 +108,88 @@ mod tests {
         }
     }
 }
+
+/// Whether `path` stays inside `root` once resolved: both canonicalised (symbolic links
+/// followed, `..` resolved) where they exist; for a path that does not exist yet, its deepest
+/// existing ancestor is canonicalised and the rest taken lexically. `Err` holds the resolved
+/// path that leaves the root; `Ok` the resolved path inside it.
+pub fn inside_root(root: &Path, path: &Path) -> Result<std::path::PathBuf, std::path::PathBuf> {
+    let root = root.canonicalize().unwrap_or_else(|_| lexical(root));
+    let resolved = resolve(path);
+    if resolved.starts_with(&root) {
+        Ok(resolved)
+    } else {
+        Err(resolved)
+    }
+}
+
+/// `path` canonicalised as far as it exists, the rest normalised lexically.
+fn resolve(path: &Path) -> std::path::PathBuf {
+    if let Ok(real) = path.canonicalize() {
+        return real;
+    }
+    let mut existing = path.to_path_buf();
+    let mut rest = Vec::new();
+    while !existing.exists() {
+        match (existing.file_name().map(|n| n.to_owned()), existing.parent()) {
+            (Some(name), Some(parent)) => {
+                rest.push(name);
+                existing = parent.to_path_buf();
+            }
+            _ => return lexical(path),
+        }
+    }
+    let mut out = existing.canonicalize().unwrap_or_else(|_| lexical(&existing));
+    for name in rest.into_iter().rev() {
+        out.push(name);
+    }
+    lexical(&out)
+}
+
+/// `path` with `.` dropped and `..` applied to the names before it, without the file system
+/// (`.` for a path that comes to nothing).
+pub fn lexical(path: &Path) -> std::path::PathBuf {
+    use std::path::Component;
+    let mut out = std::path::PathBuf::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !out.pop() {
+                    out.push("..");
+                }
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    if out.as_os_str().is_empty() {
+        out.push(".");
+    }
+    out
+}
+
+#[cfg(test)]
+mod root_tests {
+    use super::*;
+
+    #[test]
+    fn paths_stay_inside_their_root_links_and_dotdot_included() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().join("scene");
+        std::fs::create_dir_all(root.join("meshes")).unwrap();
+        std::fs::write(root.join("meshes/a.obj"), b"").unwrap();
+        std::fs::write(dir.path().join("outside.obj"), b"").unwrap();
+        assert!(inside_root(&root, &root.join("meshes/a.obj")).is_ok());
+        assert!(inside_root(&root, &root.join("meshes/../meshes/a.obj")).is_ok());
+        assert!(inside_root(&root, &root.join("missing/b.obj")).is_ok(), "a missing file inside is inside");
+        assert!(inside_root(&root, &root.join("../outside.obj")).is_err());
+        assert!(inside_root(&root, &root.join("../../../etc/passwd")).is_err());
+        assert!(inside_root(&root, &root.join("missing/../../outside.obj")).is_err());
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(dir.path().join("outside.obj"), root.join("meshes/link.obj")).unwrap();
+            let err = inside_root(&root, &root.join("meshes/link.obj")).unwrap_err();
+            assert!(err.ends_with("outside.obj"), "{}", err.display());
+        }
+    }
+}

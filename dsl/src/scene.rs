@@ -227,6 +227,9 @@ pub struct Scene {
     pub file: Arc<SourceFile>,
     /// Folder the scene's relative paths are resolved against.
     pub root: PathBuf,
+    /// The folder every file the scene names stays inside (`[scene] root`, the scene's own
+    /// folder by default): see `scene_parse`'s path policy.
+    pub files_root: PathBuf,
     pub resolution: [u32; 2],
     pub frames: u32,
     /// Frames per second of the animation clock.

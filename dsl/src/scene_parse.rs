@@ -63,7 +63,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         "a scene needs at least [scene], [camera] with one [[camera.keys]], and [[objects]]",
     )
     .map_err(Diagnostics::from)?;
-    let mut cx = Cx { file: file.clone(), diags: Diagnostics::default() };
+    let mut cx = Cx { file: file.clone(), diags: Diagnostics::default(), paths: Vec::new() };
     let default_name = root.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     let mut header = Header {
         name: default_name,
@@ -74,6 +74,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         lightmap_range: 16.0,
         memory_budget: crate::frame::DEFAULT_MEMORY_BUDGET,
         library: Vec::new(),
+        files_root: None,
     };
     let mut camera = None;
     let mut objects = Vec::new();
@@ -126,6 +127,15 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
                 Some(format!("the first is at line {line}; object names are unique"));
         }
     }
+    let files_root = header.files_root.as_ref().map_or_else(|| root.clone(), |(p, _)| p.clone());
+    if let Some((p, span)) = &header.files_root {
+        // The root contains the scene's own folder.
+        if crate::files::inside_root(p, &root).is_err() {
+            cx.error(span.clone(), format!("root folder `{}` does not contain the scene's folder", p.display())).hint =
+                Some("the root is a folder at or above the scene file's folder, such as `..`".into());
+        }
+    }
+    cx.check_paths(&files_root);
     cx.check_shadow_lights(&lights);
     cx.check_dynamic_lights(&lights);
     if let Some(water) = effects.iter().find(|e: &&EffectUse| e.name == WATER_EFFECT) {
@@ -148,6 +158,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         name: header.name,
         file,
         root,
+        files_root,
         resolution: header.resolution,
         frames: header.frames,
         rate: header.rate,
@@ -174,11 +185,16 @@ struct Header {
     lightmap_range: f32,
     memory_budget: u64,
     library: Vec<PathBuf>,
+    /// `root`: the folder the scene's files stay inside, and where it is written.
+    files_root: Option<(PathBuf, Range<usize>)>,
 }
 
 struct Cx {
     file: Arc<SourceFile>,
     diags: Diagnostics,
+    /// Every path the scene names, resolved, with where and as what: checked against the
+    /// scene's root once the whole file is read.
+    paths: Vec<(Range<usize>, &'static str, String, PathBuf)>,
 }
 
 impl Cx {
@@ -370,14 +386,37 @@ impl Cx {
         Some(normalize(v))
     }
 
-    fn path(&mut self, value: &Value, what: &str, root: &Path) -> Option<PathBuf> {
+    fn path(&mut self, value: &Value, what: &'static str, root: &Path) -> Option<PathBuf> {
         let s = self.string(value, what)?;
         if s.is_empty() || Path::new(&s).is_absolute() || s.contains('\\') {
             self.error(value.span(), format!("`{what}` must be a relative path, found `{s}`")).hint =
                 Some("paths are relative to the scene file's folder, with `/` between names".into());
             return None;
         }
-        Some(root.join(s))
+        let path = root.join(&s);
+        self.paths.push((value.span(), what, s, path.clone()));
+        Some(path)
+    }
+
+    /// The one path policy of a scene: every file and folder it names, resolved (symbolic links
+    /// followed, `..` applied), stays inside its root, the scene's folder or the `root` it
+    /// names above it.
+    fn check_paths(&mut self, files_root: &Path) {
+        for (span, what, text, path) in std::mem::take(&mut self.paths) {
+            if crate::files::inside_root(files_root, &path).is_err() {
+                let d = self.error(
+                    span,
+                    format!("`{what}` `{text}` leaves the scene's root folder `{}`", files_root.display()),
+                );
+                d.label = Some("outside the scene's files".into());
+                d.hint = Some(
+                    "a scene reads files only inside its root: its own folder, or the folder `root` in [scene] \
+                     names (e.g. `root = \"..\"` to share meshes with the scenes beside it); symbolic links count \
+                     where they lead"
+                        .into(),
+                );
+            }
+        }
     }
 
     fn header(&mut self, value: &Value, h: &mut Header, root: &Path) {
@@ -417,6 +456,23 @@ impl Cx {
                         h.memory_budget = u64::from(mb) << 20;
                     }
                 }
+                "root" => {
+                    if let Some(s) = self.string(value, "scene.root") {
+                        let path = Path::new(&s);
+                        if path.is_absolute() || s.contains('\\') {
+                            self.error(value.span(), format!("`scene.root` must be a relative path, found `{s}`"))
+                                .hint = Some("the root is a folder at or above the scene file's folder".into());
+                        } else if !root.join(path).is_dir() {
+                            self.error(
+                                value.span(),
+                                format!("root folder `{}` does not exist", root.join(path).display()),
+                            )
+                            .hint = Some("the root is a folder at or above the scene file's folder".into());
+                        } else {
+                            h.files_root = Some((crate::files::lexical(&root.join(path)), value.span()));
+                        }
+                    }
+                }
                 "library" => {
                     let DeValue::Array(items) = value.get_ref() else {
                         self.wrong_type(value, "scene.library", "an array of folder paths");
@@ -449,6 +505,7 @@ impl Cx {
                         "lightmap_range",
                         "memory_budget_mb",
                         "library",
+                        "root",
                     ],
                 ),
             }

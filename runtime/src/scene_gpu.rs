@@ -325,14 +325,15 @@ pub struct TextureCache {
 }
 
 impl TextureCache {
-    /// The texture `name` (a built-in or a path, tried against each of `search` in turn), as
-    /// an index for [`TextureCache::image`].
+    /// The texture `name` (a built-in, a path the scene resolved, or a name tried against each
+    /// folder of `search` in turn), taken only where it stays inside one of the search's roots
+    /// (symbolic links and `..` resolved), as an index for [`TextureCache::image`].
     pub fn load(
         &mut self,
         device: &Device,
         name: &str,
         encoding: TextureEncoding,
-        search: &[PathBuf],
+        search: &[(PathBuf, PathBuf)],
     ) -> Result<usize, AssetError> {
         let key = (name.to_owned(), encoding);
         if let Some(&i) = self.by_name.get(&key) {
@@ -342,18 +343,38 @@ impl TextureCache {
             Some(texel) => Pixels { width: 1, height: 1, rgba: texel.to_vec() },
             None => {
                 let path = Path::new(name);
-                let found = if path.is_absolute() || path.is_file() {
-                    Some(path.to_owned())
-                } else {
-                    search.iter().map(|dir| dir.join(path)).find(|p| p.is_file())
+                let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
+                // The path as given (a lightmap the scene resolved), then the name in each folder.
+                let mut candidates = vec![path.to_owned()];
+                if path.is_relative() {
+                    candidates.extend(search.iter().map(|(dir, _)| dir.join(path)));
+                }
+                let inside =
+                    |p: &Path| search.iter().any(|(_, root)| downpour_dsl::files::inside_root(root, p).is_ok());
+                let mut outside = false;
+                let mut found = None;
+                for candidate in candidates.into_iter().filter(|c| c.is_file()) {
+                    if inside(&candidate) {
+                        found = Some(candidate);
+                        break;
+                    }
+                    outside = true;
+                }
+                let found = match (found, outside) {
+                    (Some(found), _) => found,
+                    (None, true) => {
+                        return Err(fail(format!(
+                            "leaves the scene's root folder `{}` and the texture folders",
+                            search.first().map_or_else(String::new, |(_, root)| root.display().to_string())
+                        )));
+                    }
+                    (None, false) => {
+                        return Err(fail(format!(
+                            "not found (looked in {}); built-ins are black, white, gray and flat_normal",
+                            search.iter().map(|(d, _)| d.display().to_string()).collect::<Vec<_>>().join(", ")
+                        )))
+                    }
                 };
-                let found = found.ok_or_else(|| AssetError::Texture {
-                    path: path.to_owned(),
-                    reason: format!(
-                        "not found (looked in {}); built-ins are black, white, gray and flat_normal",
-                        search.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
-                    ),
-                })?;
                 read_png(&found)?
             }
         };

@@ -17,7 +17,7 @@ use crate::scene::{ParamOverride, Scene};
 /// value; every `switchable` axis exists; every parameter override names a parameter of the
 /// right type and arity, inside its range; every mesh, lightmap and texture file exists.
 pub fn check_against_library(scene: &Scene, library: &Library) -> Result<(), Diagnostics> {
-    let mut cx = Cx { file: scene.file.clone(), diags: Diagnostics::default() };
+    let mut cx = Cx { file: scene.file.clone(), diags: Diagnostics::default(), paths: Vec::new() };
     let names: Vec<&str> = library.materials.iter().map(|m| m.name.as_str()).collect();
     for o in &scene.objects {
         for (path, span) in [(Some(&o.mesh), Some(&o.spans.mesh)), (o.lightmap.as_ref(), o.spans.lightmap.as_ref())]
@@ -128,16 +128,20 @@ impl Cx {
             (ParamType::Texture2d | ParamType::TextureCube, ParamOverride::Texture(t)) => {
                 if !BUILTIN_TEXTURES.contains(&t.as_str()) {
                     let path = scene.root.join(t);
-                    let escapes = Path::new(t).components().any(|c| matches!(c, std::path::Component::ParentDir));
-                    if escapes || Path::new(t).is_absolute() {
+                    let outside = crate::files::inside_root(&scene.files_root, &path).is_err();
+                    if outside || Path::new(t).is_absolute() {
                         let d = self.error(
                             span,
-                            format!("texture `{t}` of parameter `{name}` is not inside the scene's folder"),
+                            format!(
+                                "texture `{t}` of parameter `{name}` leaves the scene's root folder `{}`",
+                                scene.files_root.display()
+                            ),
                         );
-                        d.label = Some("leaves the scene folder".into());
+                        d.label = Some("outside the scene's files".into());
                         d.hint = Some(format!(
-                            "a texture path is relative to the scene folder and stays in it (no `..`, not absolute); \
-                             copy the texture in, or use a built-in: {}",
+                            "a texture path is relative to the scene folder and stays inside the scene's root (its \
+                             folder, or `root` in [scene]; not absolute; symbolic links count where they lead); copy \
+                             the texture in, or use a built-in: {}",
                             BUILTIN_TEXTURES.join(", ")
                         ));
                     } else if let Err(e) = crate::files::open_regular(&path) {

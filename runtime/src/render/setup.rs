@@ -630,8 +630,9 @@ impl<'a> Renderer<'a> {
         });
 
         let mut textures = TextureCache::default();
-        let mut search = vec![scene.root.clone()];
-        search.extend(options.texture_dirs.iter().cloned());
+        // Where a texture is looked for, and the root it must stay inside there.
+        let mut search = vec![(scene.root.clone(), scene.files_root.clone())];
+        search.extend(options.texture_dirs.iter().map(|d| (d.clone(), d.clone())));
         let black = textures.load(device, "black", TextureEncoding::Linear, &search)?;
         let white = textures.load(device, "white", TextureEncoding::Linear, &search)?;
         let mut buffers: Vec<Buffer> = Vec::new();

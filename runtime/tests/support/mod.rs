@@ -94,6 +94,7 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
         name: name.into(),
         file: Arc::new(SourceFile::new(format!("{name}.toml"), dir.join(format!("{name}.toml")), text)),
         root: dir.to_owned(),
+        files_root: dir.to_owned(),
         resolution: [256, 144],
         frames: 1,
         rate: 24.0,
