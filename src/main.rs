@@ -72,9 +72,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Validate material files without compiling them.
+    /// Validate material and effect files (`*.effect.toml`, checked against the library's
+    /// materials) without building a pack.
     Check {
-        /// Material files to check (default: every file in --materials).
+        /// Material and effect files to check (default: every material in --materials).
         files: Vec<PathBuf>,
         #[command(flatten)]
         library: LibraryArgs,
@@ -295,12 +296,44 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Check { files, library, no_compile, cache } => {
             let paths = library.paths();
             let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
-            let files: Vec<(PathBuf, String)> = if files.is_empty() {
+            let given: Vec<(PathBuf, String)> = files.iter().map(|f| (f.clone(), display(f))).collect();
+            let (effect_files, material_files): (Vec<_>, Vec<_>) =
+                given.into_iter().partition(|(path, _)| build::is_effect_file(path));
+            let only_effects = !effect_files.is_empty() && material_files.is_empty();
+            let files: Vec<(PathBuf, String)> = if material_files.is_empty() {
+                // Effects alone are checked against the whole library's materials.
                 build::material_files(&paths).map_err(Diagnostics::from)?
             } else {
-                files.iter().map(|f| (f.clone(), display(f))).collect()
+                material_files
             };
             let lib = build::load_files(includes, &files)?;
+            if !effect_files.is_empty() {
+                // Effects run the library's materials, and the named ones where they are new.
+                let with_library;
+                let against = if only_effects {
+                    &lib
+                } else {
+                    let mut all = build::material_files(&paths).map_err(Diagnostics::from)?;
+                    let named = |p: &PathBuf| files.iter().any(|(f, _)| f.file_name() == p.file_name());
+                    all.retain(|(p, _)| !named(p));
+                    all.extend(files.iter().cloned());
+                    let includes = IncludeLibrary::load(&paths.includes, &paths.includes_prefix)?;
+                    with_library = build::load_files(includes, &all)?;
+                    &with_library
+                };
+                let effects = build::check_effect_files(against, &effect_files)?;
+                for e in &effects {
+                    println!("{}: effect, {} passes, {} parameters", e.name, e.passes.len(), e.params.len());
+                }
+                if only_effects {
+                    println!(
+                        "ok: {} effect files, checked against the library's {} materials",
+                        effect_files.len(),
+                        lib.materials.len()
+                    );
+                    return Ok(());
+                }
+            }
             let counts = build::count_library(&lib, u64::MAX)?;
             for (name, c) in &counts.materials {
                 let axes: Vec<String> = c.per_axis.iter().map(|(a, k)| format!("{a} ×{k}")).collect();
@@ -319,7 +352,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 build::compile(&plan, Some(&cache), jobs, &|_, _| {})?;
             }
             let compiled = if no_compile { "not compiled" } else { "GLSL compiled" };
-            println!("ok: {} files, {} permutations, {compiled}", files.len(), counts.total);
+            let effects = if effect_files.is_empty() {
+                String::new()
+            } else {
+                format!(" and {} effect files", effect_files.len())
+            };
+            println!("ok: {} files{effects}, {} permutations, {compiled}", files.len(), counts.total);
             Ok(())
         }
         Command::Inspect { pack, json, graph, dot } => {

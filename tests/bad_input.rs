@@ -305,3 +305,35 @@ fn a_closed_output_pipe_ends_inspect_quietly() {
         assert!(status.success() || status.signal() == Some(13), "inspect ended with {status:?}: {stderr}");
     }
 }
+
+/// `downpour check FILE.effect.toml` reads an effect file as an effect (not as a material) and
+/// checks it against the library's materials: the library's glow passes; an effect whose pass
+/// runs a material the library lacks fails at that line.
+#[test]
+fn check_reads_effect_files_as_effects() {
+    let ok = Command::new(bin())
+        .args(["check", "--no-compile", "materials/post/glow.effect.toml"])
+        .current_dir(common::repo())
+        .output()
+        .expect("run downpour");
+    let stdout = String::from_utf8_lossy(&ok.stdout);
+    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert!(stdout.contains("glow: effect, ") && stdout.contains("ok: 1 effect files, checked against"), "{stdout}");
+    let dir = tempfile::tempdir().unwrap();
+    let effect = dir.path().join("broken.effect.toml");
+    std::fs::write(
+        &effect,
+        "[effect]\ndescription = \"x\"\nstage = \"post\"\n\n[[passes]]\nname = \"a\"\nkind = \"fullscreen\"\n\
+         material = \"no_such\"\nwrites = [\"hdr\"]\n",
+    )
+    .unwrap();
+    let bad = Command::new(bin())
+        .args(["check", "--no-compile"])
+        .arg(&effect)
+        .current_dir(common::repo())
+        .output()
+        .expect("run downpour");
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("broken.effect.toml:8:12: error: pass `a` runs material `no_such`"), "{stderr}");
+}

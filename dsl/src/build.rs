@@ -254,6 +254,32 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
     }
 }
 
+/// Parse the given effect files and check them against the library's materials and includes,
+/// as a build would: their element structs linked, every pass's material found and of the
+/// right domain. The library's own effects are not loaded, so a file may be one of them.
+pub fn check_effect_files(library: &Library, files: &[(PathBuf, String)]) -> Result<Vec<Effect>, Diagnostics> {
+    let mut effects = load_effects(files)?;
+    let layouts = library.includes.struct_layouts();
+    let known: Vec<&str> = layouts.keys().map(String::as_str).collect();
+    let mut diags = Diagnostics::default();
+    for e in &mut effects {
+        diags.extend(e.link_elements(&|name| layouts.get(name).map(|l| l.stride()), &known));
+    }
+    for e in &effects {
+        diags.extend(crate::frame::check_effect_materials(e, &|name| library.material_info(name)));
+    }
+    if diags.is_empty() {
+        Ok(effects)
+    } else {
+        Err(diags)
+    }
+}
+
+/// Whether a file is an effect file (`*.effect.toml`) rather than a material.
+pub fn is_effect_file(path: &Path) -> bool {
+    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.ends_with(".effect.toml"))
+}
+
 /// The arithmetic of a library, before enumeration.
 #[derive(Debug, Clone, Serialize)]
 pub struct LibraryCount {
