@@ -402,12 +402,73 @@ pub struct ResourceUse {
     pub span: Range<usize>,
 }
 
+/// A pass's `when`: a `bool` parameter (`when = "shadows"`), or an `int` parameter compared
+/// with a whole number (`when = "passes >= 4"`, with `==`, `!=`, `<`, `<=`, `>` or `>=`), so
+/// that one parameter can pick how many of a chain of passes run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PassCondition<'a> {
+    pub param: &'a str,
+    /// `None` for a `bool` parameter.
+    pub compare: Option<(Comparison, i64)>,
+}
+
+/// The comparisons a pass's `when` may make.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Comparison {
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl<'a> PassCondition<'a> {
+    /// Reads `text`; `Err` says what is wrong with it.
+    pub fn parse(text: &'a str) -> Result<Self, String> {
+        const OPS: [(&str, Comparison); 6] = [
+            ("==", Comparison::Eq),
+            ("!=", Comparison::Ne),
+            ("<=", Comparison::Le),
+            (">=", Comparison::Ge),
+            ("<", Comparison::Lt),
+            (">", Comparison::Gt),
+        ];
+        let Some((at, op, cmp)) = OPS.iter().find_map(|(op, c)| text.find(op).map(|at| (at, *op, *c))) else {
+            return Ok(Self { param: text.trim(), compare: None });
+        };
+        let param = text[..at].trim();
+        let rhs = text[at + op.len()..].trim();
+        if param.is_empty() {
+            return Err(format!("`{text}` compares nothing: write `PARAMETER {op} NUMBER`"));
+        }
+        let value =
+            rhs.parse::<i64>().map_err(|_| format!("`{rhs}` is not a whole number to compare `{param}` with"))?;
+        Ok(Self { param, compare: Some((cmp, value)) })
+    }
+
+    /// Whether the condition holds for the parameter's value `v` (a bool is true when not 0).
+    pub fn holds(&self, v: f64) -> bool {
+        let Some((cmp, n)) = self.compare else { return v != 0.0 };
+        let (v, n) = (v.round() as i64, n);
+        match cmp {
+            Comparison::Eq => v == n,
+            Comparison::Ne => v != n,
+            Comparison::Lt => v < n,
+            Comparison::Le => v <= n,
+            Comparison::Gt => v > n,
+            Comparison::Ge => v >= n,
+        }
+    }
+}
+
 /// A pass of an effect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EffectPass {
     pub name: String,
     pub kind: PassKind,
-    /// A `bool` parameter of the effect; the pass runs only while it is true.
+    /// The pass runs only while this holds ([`PassCondition`]: a `bool` parameter, or an `int`
+    /// one compared with a number), as written.
     pub when: Option<String>,
     pub reads: Vec<ResourceUse>,
     pub writes: Vec<ResourceUse>,
@@ -431,6 +492,13 @@ pub struct EffectPass {
     /// span)`; an axis not named takes its first value.
     pub features: Vec<(String, String, Range<usize>)>,
     pub span: Range<usize>,
+}
+
+impl EffectPass {
+    /// The parameter its `when` reads.
+    pub fn when_param(&self) -> Option<&str> {
+        self.when.as_deref().map(|w| PassCondition::parse(w).map_or(w, |c| c.param))
+    }
 }
 
 /// A parsed, validated effect file.

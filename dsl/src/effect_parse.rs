@@ -803,7 +803,19 @@ impl Cx {
         let when = match get("when") {
             Some(v) => {
                 let p = self.string(v, "passes.when")?;
-                if !self.check_param_type(effect, &p, &[EffectParamType::Bool], v.span(), "`when`") {
+                let condition = match PassCondition::parse(&p) {
+                    Ok(c) => c,
+                    Err(message) => {
+                        self.error(v.span(), message).hint = Some(
+                            "`when` names a bool parameter, or compares an int one with a whole number: \
+                             `when = \"passes >= 4\"`"
+                                .to_owned(),
+                        );
+                        return None;
+                    }
+                };
+                let ty = if condition.compare.is_some() { EffectParamType::Int } else { EffectParamType::Bool };
+                if !self.check_param_type(effect, condition.param, &[ty], v.span(), "`when`") {
                     return None;
                 }
                 Some(p)

@@ -160,7 +160,10 @@ impl ResolvedEffect {
     pub fn enabled(&self, pass: &EffectPass) -> bool {
         match &pass.when {
             None => true,
-            Some(p) => self.effect.params.iter().position(|x| x.name == *p).is_some_and(|i| self.values[i][0] != 0.0),
+            Some(w) => {
+                let Ok(c) = PassCondition::parse(w) else { return false };
+                self.effect.params.iter().position(|x| x.name == c.param).is_some_and(|i| c.holds(self.values[i][0]))
+            }
         }
     }
 }
@@ -1180,7 +1183,7 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
             }
             // Passes are created once for the whole render, so a keyframe of a pass's `when`
             // would silently change nothing.
-            if let Some(pass) = effect.passes.iter().find(|p| p.when.as_deref() == Some(name.as_str())) {
+            if let Some(pass) = effect.passes.iter().find(|p| p.when_param() == Some(name.as_str())) {
                 diags.push(
                     Diagnostic::at(
                         &scene.file,

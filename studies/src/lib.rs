@@ -12,9 +12,17 @@
 //!   CPU, its mass conservation, its step size and stiff friction.
 //! - [`reflections`]: the streaky reflections' vertical blur against the Gaussian of the same
 //!   variance, and the half-size reflection buffer against a full-size one.
+//! - [`post`]: the Kawase glow against the Gaussian and its quarter size against full size, the
+//!   tone map's spline against the exposure curve, and the Fresnel terms against the exact
+//!   equations.
+//! - [`shading`]: the shadow map's Poisson PCF against the disk it samples, the ripple normals'
+//!   Sobel filter and 8-bit map against a standing wave's gradient, and the lightmap bake's
+//!   noise against its rays per texel.
 
 pub mod droplets;
+pub mod post;
 pub mod rain;
 pub mod reflections;
 pub mod report;
+pub mod shading;
 pub mod water;

@@ -7,9 +7,14 @@
 //! collision tunnelling ([`crate::rain::report`]), then the droplets on glass: the lattice's step
 //! size, mass drift and stiff friction ([`crate::droplets::report`], on the CPU), then the
 //! reflections' streak against the Gaussian and the half-size buffer against a full-size one
-//! ([`crate::reflections::report`], the reflection scene rendered). The markdown and its PNGs are regenerated
-//! together by one command, quoted in the report; the markdown is written atomically (a
-//! temporary file, then a rename).
+//! ([`crate::reflections::report`], the reflection scene rendered), then the post effects: the
+//! Kawase glow against the Gaussian, its quarter size against full size, the tone map's spline
+//! and the Fresnel terms ([`crate::post::report`], the CPU mirrors and a kernel of the library's
+//! functions), then the shading approximations: the shadow map's Poisson PCF against the disk
+//! it samples, the ripple normals' Sobel filter and 8-bit map against a standing wave's gradient,
+//! and the lightmap bake's noise against its rays ([`crate::shading::report`], CPU mirrors, the
+//! library's PCF in a kernel on the device, and the library's own bake). The markdown and its PNGs are regenerated together by one command,
+//! quoted in the report; the markdown is written atomically (a temporary file, then a rename).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -88,6 +93,8 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
     crate::rain::report::write_sections(&mut md, out, &device, &includes, command)?;
     crate::droplets::report::write_sections(&mut md, out, &device, &options.pack, command)?;
     crate::reflections::report::write_sections(&mut md, out, &device, &options.includes, command)?;
+    crate::post::report::write_sections(&mut md, out, &device, &options.includes, command)?;
+    crate::shading::report::write_sections(&mut md, out, &device, &options.includes, command)?;
 
     let path = out.join("accuracy.md");
     let tmp = out.join(".accuracy.md.tmp");
