@@ -140,6 +140,10 @@ enum Command {
         /// if every effect were on (what is drawn does not change): device memory unpruned.
         #[arg(long)]
         keep_unused: bool,
+        /// The device-memory budget in MiB instead of the scene's `memory_budget_mb` (the
+        /// chapter's 256): an allocation past it fails the render, naming the largest holders.
+        #[arg(long, value_name = "MIB", value_parser = clap::value_parser!(u32).range(1..=1 << 20))]
+        memory_budget: Option<u32>,
     },
     /// List the Vulkan devices.
     Devices {
@@ -444,7 +448,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
-        Command::Render { scene, pack, library, frames, size, out, device, validate, keep_unused } => {
+        Command::Render { scene, pack, library, frames, size, out, device, validate, keep_unused, memory_budget } => {
             render_cmd::render(render_cmd::RenderArgs {
                 scene,
                 pack,
@@ -456,6 +460,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 device,
                 validate,
                 keep_unused,
+                memory_budget,
             })
         }
         Command::Report { what, library, out, device } => report(&what, &library, &out, device),

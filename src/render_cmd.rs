@@ -39,6 +39,8 @@ pub struct RenderArgs {
     pub device: Option<String>,
     pub validate: bool,
     pub keep_unused: bool,
+    /// `--memory-budget`, MiB: the scene's `memory_budget_mb` for this render.
+    pub memory_budget: Option<u32>,
 }
 
 fn user(message: impl Into<String>) -> Failure {
@@ -153,7 +155,10 @@ fn load_or_build_pack(
 
 pub fn render(args: RenderArgs) -> Result<(), Failure> {
     let scene_path = if args.scene.is_dir() { args.scene.join("scene.toml") } else { args.scene.clone() };
-    let scene = downpour_dsl::scene_parse::load_scene(&scene_path)?;
+    let mut scene = downpour_dsl::scene_parse::load_scene(&scene_path)?;
+    if let Some(mib) = args.memory_budget {
+        scene.memory_budget = u64::from(mib) << 20;
+    }
     let size = args.size.as_deref().map(parse_size).transpose()?;
     let paths = library_paths(&args, &scene);
     let library = scene_library(&args, &paths)?;

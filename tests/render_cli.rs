@@ -381,3 +381,32 @@ fn pipes_devices_and_directories_are_refused_where_a_file_is_expected() {
         assert!(!out.exists());
     }
 }
+
+/// The device-memory budget is enforced, not only reported: a render whose meshes and
+/// textures would take the device past `--memory-budget` (the scene's `memory_budget_mb` for
+/// this render) fails before the allocation that would pass it, naming the largest holders;
+/// exit 1, nothing written.
+#[test]
+fn the_memory_budget_refuses_an_allocation_past_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out_arg = out.to_string_lossy().into_owned();
+    // The corner at a small size holds 18 MiB: its targets and buffers (11.1 MiB) fit in 12 MiB,
+    // its lightmaps and meshes do not.
+    let output = render(
+        &["scenes/toyshop", "--size", "64x36", "--frames", "1", "--memory-budget", "12", "--out", &out_arg],
+        &[],
+    );
+    let stderr = stderr_of(&output);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("which would take the render past its budget of 12582912 bytes (12.0 MiB)"), "{stderr}");
+    assert!(stderr.contains("are held already, the most by `"), "{stderr}");
+    assert!(stderr.contains("raise `memory_budget_mb`"), "{stderr}");
+    assert!(!out.exists(), "a refused render wrote its output");
+    // Below the frame's own targets, the frame's check refuses first, at the effect's target.
+    let output =
+        render(&["scenes/toyshop", "--size", "64x36", "--frames", "1", "--memory-budget", "2", "--out", &out_arg], &[]);
+    let stderr = stderr_of(&output);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("over the scene's budget of 2097152 bytes (2.0 MiB)"), "{stderr}");
+}

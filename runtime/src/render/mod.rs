@@ -63,6 +63,9 @@ pub enum RenderError {
 impl RenderError {
     pub fn is_user_error(&self) -> bool {
         match self {
+            // A scene that needs more memory than its budget is the scene's to fix.
+            Self::Device(RuntimeError::OverBudget { .. })
+            | Self::Asset(AssetError::Device(RuntimeError::OverBudget { .. })) => true,
             Self::Device(_) | Self::Asset(AssetError::Device(_)) => false,
             Self::Asset(_) => true,
             _ => true,
@@ -81,6 +84,12 @@ impl RenderError {
 
     pub fn hint(&self) -> Option<String> {
         match self {
+            Self::Device(RuntimeError::OverBudget { .. })
+            | Self::Asset(AssetError::Device(RuntimeError::OverBudget { .. })) => Some(
+                "raise `memory_budget_mb` in the scene's [scene] (or pass --memory-budget MIB), or make the largest \
+                 holders smaller"
+                    .to_owned(),
+            ),
             Self::MissingPermutation { .. } | Self::MissingPostMaterial { .. } | Self::UnknownMaterial { .. } => Some(
                 "rebuild the pack from a library that has it (`downpour build`), or change the object's features"
                     .to_owned(),
@@ -125,6 +134,27 @@ pub struct RenderOutput {
     pub captures: Vec<Vec<Vec<u8>>>,
 }
 
+/// The device's budget for one render: what it already holds plus the scene's budget, put back
+/// as it was when the render ends, however it ends.
+struct BudgetGuard<'a> {
+    device: &'a Device,
+    before: u64,
+}
+
+impl<'a> BudgetGuard<'a> {
+    fn set(device: &'a Device, budget: u64) -> Self {
+        let before = device.memory_budget();
+        device.set_memory_budget(device.memory_usage().total().saturating_add(budget));
+        Self { device, before }
+    }
+}
+
+impl Drop for BudgetGuard<'_> {
+    fn drop(&mut self) {
+        self.device.set_memory_budget(self.before);
+    }
+}
+
 /// Opens the device `options.device` names and renders `scene` with `pack`.
 pub fn render(scene: &Scene, pack: Arc<Pack>, options: &RenderOptions) -> Result<RenderOutput, RenderError> {
     let device = Device::new(options.device.clone())?;
@@ -138,6 +168,10 @@ pub fn render_on(
     pack: Arc<Pack>,
     options: &RenderOptions,
 ) -> Result<RenderOutput, RenderError> {
+    // The scene's budget holds for what this render allocates (a shared device may hold more);
+    // measuring the unpruned frame (`keep_unused`) is not held to it.
+    let budget = if options.keep_unused { u64::MAX } else { scene.memory_budget };
+    let _budget = BudgetGuard::set(device, budget);
     let mut renderer = Renderer::new(device, scene, pack, options)?;
     let frames = options.frames.unwrap_or(scene.frames).max(1);
     if let Some(dir) = &options.out_dir {
@@ -217,7 +251,7 @@ pub fn render_on(
             .collect(),
         cpu_ms,
         memory: device.memory_usage(),
-        budget_bytes: MEMORY_BUDGET_BYTES,
+        budget_bytes: budget,
         targets: renderer.graph.created_targets().iter().map(|s| s.to_string()).collect(),
         effect_memory: renderer.frame.memory_by_effect(),
         pipelines: renderer.library.pipeline_count(),

@@ -239,6 +239,17 @@ impl Device {
         self.shared.memory.accounting.usage()
     }
 
+    /// Refuse any allocation that would take [`Device::memory_usage`]'s total past `bytes`
+    /// ([`RuntimeError::OverBudget`], before anything is allocated); `u64::MAX` lifts it.
+    pub fn set_memory_budget(&self, bytes: u64) {
+        self.shared.memory.set_budget(bytes);
+    }
+
+    /// The budget [`Device::set_memory_budget`] set (`u64::MAX` when none is).
+    pub fn memory_budget(&self) -> u64 {
+        self.shared.memory.budget()
+    }
+
     /// The number of frames ended with [`Device::next_frame`] so far.
     pub fn frame_number(&self) -> u64 {
         self.shared.lock_frames().frame_number()

@@ -63,6 +63,16 @@ pub enum RuntimeError {
     #[error("waiting for {what} timed out after {timeout:?}; the GPU may be hung")]
     Timeout { what: &'static str, timeout: Duration },
 
+    /// The allocation would take the device past the budget set on it.
+    #[error(
+        "`{name}` needs {bytes} bytes ({:.1} MiB) of device memory, which would take the render past its budget of \
+         {budget} bytes ({:.1} MiB): {used} bytes ({:.1} MiB) are held already, the most by {}",
+        *.bytes as f64 / 1048576.0,
+        *.budget as f64 / 1048576.0,
+        *.used as f64 / 1048576.0,
+        largest_list(.largest)
+    )]
+    OverBudget { name: String, bytes: u64, used: u64, budget: u64, largest: Vec<(String, u64)> },
     #[error("allocating {bytes} bytes of device memory for `{name}` failed: {source}")]
     Allocation {
         name: String,
@@ -114,3 +124,10 @@ pub(crate) fn vk_error(call: &'static str) -> impl Fn(vk::Result) -> RuntimeErro
 }
 
 pub type Result<T, E = RuntimeError> = std::result::Result<T, E>;
+
+fn largest_list(largest: &[(String, u64)]) -> String {
+    if largest.is_empty() {
+        return "nothing yet".to_owned();
+    }
+    largest.iter().map(|(n, b)| format!("`{n}` ({:.1} MiB)", *b as f64 / 1048576.0)).collect::<Vec<_>>().join(", ")
+}

@@ -9,8 +9,11 @@
 //! Accounting counts the bytes each resource asked for (its `VkMemoryRequirements::size`)
 //! under one [`MemoryCategory`], from allocation until the memory is actually freed (after
 //! deferred destruction), so the number reflects what the device really holds. The ToyShop
-//! chapter budgets 256 MB; the frame layer compares [`MemoryUsage::total`] against it.
+//! chapter budgets 256 MB; a render sets the scene's budget on the device
+//! ([`super::Device::set_memory_budget`]) and an allocation that would pass it is refused
+//! before it is made, naming the largest holders.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
@@ -77,6 +80,8 @@ pub(crate) struct DeviceMemory {
     pub allocation: Allocation,
     pub category: MemoryCategory,
     pub bytes: u64,
+    /// What it was allocated as, for the holders' list.
+    pub name: String,
 }
 
 /// The allocator and the counters, behind one lock for the allocator's `&mut` API.
@@ -84,11 +89,37 @@ pub(crate) struct MemoryAllocator {
     // `None` only during device teardown, after which nothing may allocate.
     allocator: Mutex<Option<Allocator>>,
     pub accounting: MemoryAccounting,
+    /// Bytes the accounted total may reach; `u64::MAX` until a budget is set.
+    budget: AtomicU64,
+    /// Live bytes by allocation name, to name the largest holders when the budget refuses.
+    holders: Mutex<HashMap<String, u64>>,
 }
 
 impl MemoryAllocator {
     pub fn new(allocator: Allocator) -> Self {
-        Self { allocator: Mutex::new(Some(allocator)), accounting: MemoryAccounting::default() }
+        Self {
+            allocator: Mutex::new(Some(allocator)),
+            accounting: MemoryAccounting::default(),
+            budget: AtomicU64::new(u64::MAX),
+            holders: Mutex::new(HashMap::new()),
+        }
+    }
+
+    pub fn set_budget(&self, bytes: u64) {
+        self.budget.store(bytes, Ordering::Relaxed);
+    }
+
+    pub fn budget(&self) -> u64 {
+        self.budget.load(Ordering::Relaxed)
+    }
+
+    /// The `n` largest live holders, by name, largest first.
+    fn largest(&self, n: usize) -> Vec<(String, u64)> {
+        let holders = self.holders.lock().unwrap_or_else(|p| p.into_inner());
+        let mut all: Vec<(String, u64)> = holders.iter().map(|(k, v)| (k.clone(), *v)).collect();
+        all.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+        all.truncate(n);
+        all
     }
 
     pub fn allocate(
@@ -99,6 +130,17 @@ impl MemoryAllocator {
         linear: bool,
         category: MemoryCategory,
     ) -> Result<DeviceMemory> {
+        let used = self.accounting.usage().total();
+        let budget = self.budget();
+        if used.saturating_add(requirements.size) > budget {
+            return Err(RuntimeError::OverBudget {
+                name: name.to_owned(),
+                bytes: requirements.size,
+                used,
+                budget,
+                largest: self.largest(3),
+            });
+        }
         let mut guard = self.lock();
         let allocator = guard.as_mut().ok_or_else(|| RuntimeError::InvalidDescription {
             what: "allocation",
@@ -114,11 +156,22 @@ impl MemoryAllocator {
             })
             .map_err(|source| RuntimeError::Allocation { name: name.to_owned(), bytes: requirements.size, source })?;
         self.accounting.counter(category).fetch_add(requirements.size, Ordering::Relaxed);
-        Ok(DeviceMemory { allocation, category, bytes: requirements.size })
+        *self.holders.lock().unwrap_or_else(|p| p.into_inner()).entry(name.to_owned()).or_default() +=
+            requirements.size;
+        Ok(DeviceMemory { allocation, category, bytes: requirements.size, name: name.to_owned() })
     }
 
     pub fn free(&self, memory: DeviceMemory) {
         self.accounting.counter(memory.category).fetch_sub(memory.bytes, Ordering::Relaxed);
+        {
+            let mut holders = self.holders.lock().unwrap_or_else(|p| p.into_inner());
+            if let Some(held) = holders.get_mut(&memory.name) {
+                *held = held.saturating_sub(memory.bytes);
+                if *held == 0 {
+                    holders.remove(&memory.name);
+                }
+            }
+        }
         if let Some(allocator) = self.lock().as_mut() {
             // Freeing can only fail for an allocation from another allocator, which the
             // raw layer never creates; there is nothing useful to do with that error here.
