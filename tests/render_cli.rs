@@ -315,6 +315,26 @@ fn malformed_meshes_and_huge_textures_fail_the_render() {
         ("face_of_two_corners", "bad.obj: line 6: a face needs at least three corners, this one has 2"),
         ("vertex_not_finite", "bad.obj: line 3: vertex x is `inf`, not a finite number"),
         ("texture_too_large", "huge.png: 100000x100000 texels, larger than 8192 on a side, the largest texture"),
+        (
+            "two_objects",
+            "bad.obj: line 9: a second object `right` (the first, `left`, is at line 2): one OBJ file is one \
+             scene object with one material; split the file, one object per file",
+        ),
+        (
+            "material_library",
+            "bad.obj: line 2: `mtllib`: an object's material comes from the scene's `material` key, not \
+             from .mtl files; remove the line",
+        ),
+        (
+            "inside_out",
+            "bad.obj: 2 of 2 triangles wind against their normals (clockwise seen from where the normals \
+             point): the mesh is inside out; flip the face winding or the normals",
+        ),
+        (
+            "closed_inside_out",
+            "bad.obj: the closed mesh encloses a negative volume (-8.000e0 cubic units): its 12 triangles \
+             wind clockwise seen from outside, the mesh is inside out; flip the face winding",
+        ),
     ] {
         let out = dir.path().join(case);
         let out_arg = out.to_string_lossy().into_owned();
