@@ -231,18 +231,7 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
     let library = load_files(includes, &files);
     match (library, effects) {
         (Ok(mut library), Ok(mut effects)) => {
-            let layouts = library.includes.struct_layouts();
-            let known: Vec<&str> = layouts.keys().map(String::as_str).collect();
-            let mut diags = Diagnostics::default();
-            for e in &mut effects {
-                diags.extend(e.link_elements(&|name| layouts.get(name).map(|l| l.stride()), &known));
-            }
-            for e in &effects {
-                diags.extend(crate::frame::check_effect_materials(e, &|name| library.material_info(name)));
-            }
-            if !diags.is_empty() {
-                return Err(diags);
-            }
+            link_effects(&library, &mut effects)?;
             library.effects = effects;
             Ok(library)
         }
@@ -259,17 +248,24 @@ pub fn load_library(paths: &LibraryPaths) -> Result<Library, Diagnostics> {
 /// right domain. The library's own effects are not loaded, so a file may be one of them.
 pub fn check_effect_files(library: &Library, files: &[(PathBuf, String)]) -> Result<Vec<Effect>, Diagnostics> {
     let mut effects = load_effects(files)?;
+    link_effects(library, &mut effects)?;
+    Ok(effects)
+}
+
+/// Links `effects` against `library`: their buffers' element structs from the includes, every
+/// pass's material found in the library and of the pass's domain.
+fn link_effects(library: &Library, effects: &mut [Effect]) -> Result<(), Diagnostics> {
     let layouts = library.includes.struct_layouts();
     let known: Vec<&str> = layouts.keys().map(String::as_str).collect();
     let mut diags = Diagnostics::default();
-    for e in &mut effects {
+    for e in effects.iter_mut() {
         diags.extend(e.link_elements(&|name| layouts.get(name).map(|l| l.stride()), &known));
     }
-    for e in &effects {
+    for e in effects.iter() {
         diags.extend(crate::frame::check_effect_materials(e, &|name| library.material_info(name)));
     }
     if diags.is_empty() {
-        Ok(effects)
+        Ok(())
     } else {
         Err(diags)
     }
