@@ -45,13 +45,16 @@ impl PlotLabels<'static> {
 }
 
 /// The colours of series 0, 1, … (and the names the report uses for them).
-pub const PALETTE: [([u8; 3], &str); 6] = [
+pub const PALETTE: [([u8; 3], &str); 9] = [
     ([215, 48, 39], "red"),
     ([69, 117, 180], "blue"),
     ([26, 152, 80], "green"),
     ([230, 145, 20], "orange"),
     ([118, 42, 131], "purple"),
     ([60, 60, 60], "black"),
+    ([0, 170, 190], "teal"),
+    ([140, 86, 40], "brown"),
+    ([230, 100, 180], "pink"),
 ];
 
 /// The legend a caption gives for `series`: `red = first, blue = second, …`.

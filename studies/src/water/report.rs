@@ -143,12 +143,14 @@ fn row_label(integrator: Integrator, sweeps: u32, damping: f64) -> String {
 }
 
 /// The order of convergence of one series of rows (same label, substeps doubling): the
-/// least-squares slope of log error against log substeps over the stable rows whose error is
-/// below 0.3 and above the f32-free floor of 1e-13; `None` with fewer than two such rows.
+/// least-squares slope of log error against log substeps over the rows whose error is below 0.3
+/// and above the floor of 1e-13 and, for Crank–Nicolson, whose solve the planner accepts
+/// (an unconverged solve's error is not the scheme's); `None` with fewer than two such rows.
 pub fn measured_order(rows: &[&RippleRow], error: fn(&RippleRow) -> f64) -> Option<f64> {
     let points: Vec<(f64, f64)> = rows
         .iter()
-        .filter(|r| r.growth <= 1.0 + GROWTH_TOLERANCE && error(r) < 0.3 && error(r) > 1e-13)
+        .filter(|r| error(r) < 0.3 && error(r) > 1e-13)
+        .filter(|r| r.residual.is_none_or(|v| v <= DEFAULT_JACOBI_TOLERANCE))
         .map(|r| (f64::from(r.substeps).ln(), error(r).ln()))
         .collect();
     if points.len() < 2 {
@@ -399,14 +401,15 @@ pub fn write_ripple_sections(
             let series: Vec<&RippleRow> = rows.iter().filter(|r| &r.label == l).collect();
             match measured_order(&series, |r| r.cpu_error) {
                 Some(order) => format!("{l} {order:.2}"),
-                None => format!("{l} none (no stable rows below 0.3)"),
+                None => format!("{l} none (fewer than two rows to fit)"),
             }
         })
         .collect();
     let _ = writeln!(
         md,
-        "\nMeasured order, the least-squares slope of log error against log substeps over each series' stable rows \
-         with an error below 0.3 (f64): {}.",
+        "\nMeasured order, the least-squares slope of log error against log substeps over each series' rows with an \
+         error below 0.3 and, for Crank–Nicolson, a residual the planner accepts (f64; Euler's f64 run starts from \
+         one pure mode, which is why it does not diverge there): {}.",
         orders.join("; ")
     );
     let series_of = |time: fn(&RippleRow) -> f64, error: fn(&RippleRow) -> f64| -> Vec<Series> {
