@@ -65,8 +65,9 @@ enum Command {
         /// Compile everything, reading and writing no cache.
         #[arg(long)]
         no_cache: bool,
-        /// Largest number of permutations the pack may hold.
-        #[arg(long, default_value_t = DEFAULT_PACK_BUDGET)]
+        /// Largest number of permutations the pack may hold (at most 1048576).
+        #[arg(long, default_value_t = DEFAULT_PACK_BUDGET,
+              value_parser = clap::value_parser!(u64).range(1..=downpour_dsl::limits::MAX_PERMUTATIONS))]
         pack_budget: u64,
         /// Print the build report as JSON on stdout.
         #[arg(long)]

@@ -337,3 +337,21 @@ fn check_reads_effect_files_as_effects() {
     assert_eq!(bad.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("broken.effect.toml:8:12: error: pass `a` runs material `no_such`"), "{stderr}");
 }
+
+/// A pack budget past the most permutations a build will enumerate is a usage error, exit 1,
+/// before anything is read.
+#[test]
+fn a_pack_budget_past_the_limit_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p.pack");
+    let output = Command::new(bin())
+        .args(["build", "--pack-budget", "99999999999", "--out"])
+        .arg(&out)
+        .current_dir(common::repo())
+        .output()
+        .expect("run downpour");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("99999999999 is not in 1..=1048576"), "{stderr}");
+    assert!(!out.exists());
+}

@@ -301,7 +301,8 @@ pub fn count_library(library: &Library, pack_budget: u64) -> Result<LibraryCount
     if !diags.is_empty() {
         return Err(diags);
     }
-    let total = materials.iter().map(|(_, c)| c.total).sum();
+    // Each material's count is within its budget (at most MAX_PERMUTATIONS), so this sum fits.
+    let total: u64 = materials.iter().map(|(_, c)| c.total).sum();
     if total > pack_budget {
         let mut biggest: Vec<&(String, PermutationCount)> = materials.iter().collect();
         biggest.sort_by(|a, b| b.1.total.cmp(&a.1.total).then(a.0.cmp(&b.0)));

@@ -13,3 +13,8 @@ pub const MAX_TEXTURE_SIDE: u32 = 8192;
 
 /// Compile and bake threads (`--jobs`).
 pub const MAX_JOBS: usize = 256;
+
+/// The most permutations a material's `budget` or a pack's `--pack-budget` may allow: each one
+/// is generated GLSL and a compile (the library has about 300), so a budget beyond this would
+/// enumerate for hours or exhaust memory before the first shader is written.
+pub const MAX_PERMUTATIONS: u64 = 1 << 20;

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::diagnostic::Diagnostic;
 use crate::key::PermutationKey;
-use crate::material::{AxisValue, Exclusion, Material, Pass};
+use crate::material::{Axis, AxisValue, Exclusion, Material, Pass};
 
 /// More rules than this in one pass and inclusion–exclusion would cost too much to run.
 pub const MAX_EXCLUSIONS_PER_PASS: usize = 20;
@@ -78,7 +78,9 @@ pub fn count(material: &Material) -> Result<PermutationCount, Box<Diagnostic>> {
     let mut excluded_total = 0u64;
     for &pass in &material.passes {
         let sizes: Vec<u64> = pass_sizes(material, pass).into_iter().map(|s| s as u64).collect();
-        let full: u64 = sizes.iter().try_fold(1u64, |acc, &s| acc.checked_mul(s)).unwrap_or(u64::MAX);
+        let Some(full) = sizes.iter().try_fold(1u64, |acc, &s| acc.checked_mul(s)) else {
+            return Err(Box::new(overflow(material, Some(pass))));
+        };
         let rules: Vec<&Exclusion> = material.exclusions.iter().filter(|r| rule_applies(material, r, pass)).collect();
         if rules.len() > MAX_EXCLUSIONS_PER_PASS {
             return Err(Box::new(
@@ -93,12 +95,37 @@ pub fn count(material: &Material) -> Result<PermutationCount, Box<Diagnostic>> {
         excluded_total += excluded;
         per_pass.push((pass.name().to_string(), full.saturating_sub(excluded)));
     }
+    let Some(total) = per_pass.iter().try_fold(0u64, |acc, p| acc.checked_add(p.1)) else {
+        return Err(Box::new(overflow(material, None)));
+    };
     Ok(PermutationCount {
-        total: per_pass.iter().map(|p| p.1).sum(),
+        total,
         per_pass,
         per_axis: material.axes.iter().map(|a| (a.name.clone(), a.values.len() as u64)).collect(),
         excluded: excluded_total,
     })
+}
+
+/// A material whose permutations do not fit in 64 bits: an error naming its axes, largest
+/// first, rather than a count that saturates and a build that tries to enumerate it.
+fn overflow(material: &Material, pass: Option<Pass>) -> Diagnostic {
+    let mut axes: Vec<&Axis> = material.axes.iter().filter(|a| pass.is_none_or(|p| a.applies_to(p))).collect();
+    axes.sort_by(|a, b| b.values.len().cmp(&a.values.len()).then(a.name.cmp(&b.name)));
+    let factors: Vec<String> = axes.iter().take(6).map(|a| format!("{} ×{}", a.name, a.values.len())).collect();
+    let bits: f64 = axes.iter().map(|a| (a.values.len() as f64).log2()).sum();
+    let place = pass.map_or_else(|| "over its passes".to_owned(), |p| format!("in pass `{}`", p.name()));
+    Diagnostic::at(
+        &material.file,
+        axes.first().map_or(material.passes_span.clone(), |a| a.span.clone()),
+        format!(
+            "material `{}` has more permutations {place} than 64 bits can count (about 2^{bits:.0}): {}{}",
+            material.name,
+            factors.join(" · "),
+            if axes.len() > 6 { format!(" and {} more axes", axes.len() - 6) } else { String::new() }
+        ),
+    )
+    .with_label("the axes multiply past 2^64")
+    .with_hint("split the material, or exclude combinations with [[exclude]] rules")
 }
 
 /// Number of axis combinations matched by at least one rule, by inclusion–exclusion: the

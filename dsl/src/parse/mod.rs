@@ -275,12 +275,20 @@ impl Cx {
                 "description" => description = self.string(value, "material.description").map(str::to_string),
                 "budget" => match value.get_ref() {
                     DeValue::Integer(i) => match i.as_str().parse::<u64>() {
-                        Ok(b) if b > 0 => {
+                        Ok(b) if b > 0 && b <= crate::limits::MAX_PERMUTATIONS => {
                             budget = b;
                             budget_span = Some(value.span());
                         }
                         _ => {
-                            self.error(value.span(), "`budget` must be a positive integer");
+                            self.error(
+                                value.span(),
+                                format!(
+                                    "`budget` must be a positive integer of at most {}",
+                                    crate::limits::MAX_PERMUTATIONS
+                                ),
+                            )
+                            .hint =
+                                Some("each permutation is generated and compiled; a library has hundreds".to_owned());
                         }
                     },
                     other => {
