@@ -18,3 +18,13 @@ pub const MAX_JOBS: usize = 256;
 /// is generated GLSL and a compile (the library has about 300), so a budget beyond this would
 /// enumerate for hours or exhaust memory before the first shader is written.
 pub const MAX_PERMUTATIONS: u64 = 1 << 20;
+
+/// The most parameters a material declares: each is a member of its parameter block and a line
+/// of every permutation's generated GLSL (the library's largest has about 30).
+pub const MAX_MATERIAL_PARAMS: usize = 256;
+
+/// The most axes a material declares, and values one axis takes: every value is a define of
+/// every permutation, and checking values against one another is quadratic (the library's
+/// widest axis has 4 values).
+pub const MAX_AXES: usize = 32;
+pub const MAX_AXIS_VALUES: usize = 64;

@@ -8,6 +8,18 @@ use crate::material::*;
 impl Cx {
     pub(super) fn features(&mut self, entry: Entry, material_passes: &[Pass]) -> Vec<Axis> {
         let Some(table) = self.table(entry, "features") else { return Vec::new() };
+        if let Some((key, _)) = table.iter().nth(crate::limits::MAX_AXES) {
+            self.error(
+                key.span(),
+                format!(
+                    "the material declares {} axes, more than the {} a material may have",
+                    table.len(),
+                    crate::limits::MAX_AXES
+                ),
+            )
+            .hint = Some("every axis multiplies the permutations; make some a parameter instead".into());
+            return Vec::new();
+        }
         let mut axes = Vec::new();
         for (key, value) in table.iter() {
             let name = key.get_ref().as_ref();
@@ -67,6 +79,18 @@ impl Cx {
             if items.is_empty() {
                 self.error(values_value.span(), format!("axis `{name}` has no values")).hint =
                     Some("an axis needs at least one value; remove it if it has none".into());
+                continue;
+            }
+            if let Some(extra) = items.get(crate::limits::MAX_AXIS_VALUES) {
+                self.error(
+                    extra.span(),
+                    format!(
+                        "axis `{name}` has {} values, more than the {} an axis may have",
+                        items.len(),
+                        crate::limits::MAX_AXIS_VALUES
+                    ),
+                )
+                .hint = Some("an axis value is a shader permutation; a value this fine-grained is a parameter".into());
                 continue;
             }
             let mut values = Vec::new();

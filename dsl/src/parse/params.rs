@@ -10,6 +10,18 @@ use crate::material::*;
 impl Cx {
     pub(super) fn params(&mut self, entry: Entry) -> Vec<Param> {
         let Some(table) = self.table(entry, "params") else { return Vec::new() };
+        if let Some((key, _)) = table.iter().nth(crate::limits::MAX_MATERIAL_PARAMS) {
+            self.error(
+                key.span(),
+                format!(
+                    "the material declares {} parameters, more than the {} a material may have",
+                    table.len(),
+                    crate::limits::MAX_MATERIAL_PARAMS
+                ),
+            )
+            .hint = Some("group values into vectors or textures, or split the material".into());
+            return Vec::new();
+        }
         let mut out = Vec::new();
         for (key, value) in table.iter() {
             let name = key.get_ref().as_ref();
