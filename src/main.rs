@@ -182,6 +182,14 @@ enum Command {
         #[arg(long)]
         scene: Option<PathBuf>,
     },
+    /// Write the book's reference page: the domain interfaces, frame globals, include modules,
+    /// materials and effects, from the tables the compiler uses.
+    Reference {
+        #[command(flatten)]
+        library: LibraryArgs,
+        #[arg(long, default_value = "book/src/reference.md")]
+        out: PathBuf,
+    },
 }
 
 mod render_cmd;
@@ -476,6 +484,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 if flatten { build::flattened_files(&plan, !whole_modules) } else { build::snapshot_files(&plan) };
             write_snapshot(&out, &files).map_err(|e| Failure::Internal(e.into()))?;
             eprintln!("wrote {} generated sources to {}", files.len(), out.display());
+            Ok(())
+        }
+        Command::Reference { library, out } => {
+            let lib = build::load_library(&library.paths())?;
+            let text = downpour_dsl::reference::reference_markdown(&lib);
+            std::fs::write(&out, text).map_err(|e| Failure::Internal(e.into()))?;
+            eprintln!("wrote {}", out.display());
             Ok(())
         }
     }

@@ -259,7 +259,7 @@ fn write_bindings(s: &mut String, material: &Material, pass: Pass) {
         }
     }
     if material.domain == Domain::Compute {
-        s.push_str("layout(push_constant) uniform Dispatch {\n    uvec4 size;  // xy lattice size, z step index, w substep\n    vec4 args;   // per-dispatch arguments (dt, ...)\n} dispatch;\n");
+        s.push_str(DISPATCH);
     }
     s.push('\n');
 }
@@ -309,6 +309,32 @@ pub const FRAME_GLOBALS: &str = r#"layout(set = 0, binding = 0, std140) uniform 
     vec4 point_lights[16];   // [2i] xyz position, w radius; [2i + 1] rgb colour, w intensity
 } frame;
 "#;
+
+const DISPATCH: &str = "layout(push_constant) uniform Dispatch {\n    uvec4 size;  // xy lattice size, z step index, w substep\n    vec4 args;   // per-dispatch arguments (dt, ...)\n} dispatch;\n";
+
+/// The GLSL every permutation of a domain is generated around, as the book's reference
+/// documents it: the domain's interface structs, then the frame globals, the draw data and the
+/// compute dispatch block.
+pub fn reference_sources() -> ReferenceSources {
+    ReferenceSources {
+        interfaces: vec![
+            (Domain::Surface, SURFACE_INTERFACE),
+            (Domain::Particle, PARTICLE_INTERFACE),
+            (Domain::Fullscreen, FULLSCREEN_INTERFACE),
+        ],
+        frame_globals: FRAME_GLOBALS,
+        draw_data: DRAW_DATA,
+        dispatch: DISPATCH,
+    }
+}
+
+/// See [`reference_sources`].
+pub struct ReferenceSources {
+    pub interfaces: Vec<(Domain, &'static str)>,
+    pub frame_globals: &'static str,
+    pub draw_data: &'static str,
+    pub dispatch: &'static str,
+}
 
 const DRAW_DATA: &str = r#"layout(set = 2, binding = 0, std140) uniform DrawData {
     mat4 model;

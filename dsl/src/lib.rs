@@ -36,6 +36,7 @@ pub mod parse;
 pub mod permutation;
 pub mod prune;
 pub mod reach;
+pub mod reference;
 pub mod scene;
 pub mod scene_parse;
 pub mod stability;
