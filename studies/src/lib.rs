@@ -20,6 +20,7 @@
 //!   noise against its rays per texel.
 
 pub mod droplets;
+pub mod kernel;
 pub mod post;
 pub mod rain;
 pub mod reflections;

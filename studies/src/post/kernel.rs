@@ -10,10 +10,8 @@
 //! and subtracts the baseline's chain: the function's own cost, not the loop's. Timing the
 //! baseline against itself ([`Function::Baseline`]) gives the measurement's resolution.
 
-use downpour_dsl::codegen::Included;
-use downpour_dsl::compile::compile_glsl;
+use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
 use downpour_dsl::includes::IncludeLibrary;
-use downpour_dsl::material::Stage;
 use downpour_runtime::vulkan::{
     write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
     DescriptorWrite, Device, GpuTimer, Pipeline, PipelineLayout, RuntimeError, ShaderStages,
@@ -145,17 +143,6 @@ pub struct ScalarKernel {
 impl ScalarKernel {
     /// Compiles the kernel of every [`Function`] against `includes` (the library's `includes/`).
     pub fn new(device: &Device, includes: &IncludeLibrary) -> Result<Self, KernelError> {
-        let modules: Vec<Included> = includes
-            .closure(&["hdr".to_owned(), "fresnel".to_owned()])
-            .iter()
-            .filter_map(|name| includes.get(name))
-            .map(|m| Included {
-                name: m.name.clone(),
-                text: m.file.text.clone(),
-                functions_kept: 0,
-                functions_total: 0,
-            })
-            .collect();
         let binding = |binding| DescriptorBindingDesc {
             set: 0,
             binding,
@@ -166,7 +153,7 @@ impl ScalarKernel {
         let mut pipelines = Vec::new();
         for function in 0..6 {
             let source = format!("#version 450\n#define FUNCTION {function}\n{SOURCE}");
-            let spirv = compile_glsl(&source, Stage::Compute, includes, &modules, &[]).map_err(KernelError::Shader)?;
+            let spirv = compile_kernel(&source, includes, &["hdr", "fresnel"]).map_err(KernelError::Shader)?;
             pipelines.push(Pipeline::compute(device, "post scalar", &spirv, &layout, None)?);
         }
         Ok(Self { layout, pipelines, timer: GpuTimer::new(device, 1).ok() })
@@ -205,30 +192,16 @@ impl ScalarKernel {
         push.extend(range.to_le_bytes());
         push.extend(0u32.to_le_bytes());
         push.extend(function.constants().iter().flat_map(|v| v.to_le_bytes()));
-        let (layout, pipeline) = (&self.layout, &self.pipelines[function.index()]);
-        let mut timer = self.timer.take();
-        let submitted = device.submit_and_wait("post scalar", |rec| {
-            rec.memory_barrier(Access::HostWrite, Access::ComputeShaderWrite);
-            if let Some(timer) = timer.as_mut() {
-                timer.reset(rec);
-                timer.begin(rec, "scalar")?;
-            }
-            rec.bind_pipeline(pipeline);
-            rec.bind_descriptor_set(pipeline, layout, 0, set);
-            rec.push_constants(layout, &push);
-            rec.dispatch(count.div_ceil(GROUP), 1, 1);
-            if let Some(timer) = timer.as_mut() {
-                timer.end(rec, "scalar")?;
-            }
-            rec.memory_barrier(Access::ComputeShaderWrite, Access::HostRead);
-            Ok(())
-        });
-        self.timer = timer;
-        submitted?;
-        let ms = match &self.timer {
-            Some(timer) => timer.read()?.first().map_or(0.0, |t| t.milliseconds),
-            None => 0.0,
+        let dispatch = Dispatch {
+            label: "post scalar",
+            pipeline: &self.pipelines[function.index()],
+            layout: &self.layout,
+            set,
+            push: &push,
+            groups: count.div_ceil(GROUP),
+            after: Access::ComputeShaderWrite,
         };
+        let ms = timed_dispatch(device, &mut self.timer, dispatch)?.unwrap_or(0.0);
         let floats = output.mapped()?.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         Ok((floats, ms))
     }

@@ -11,10 +11,8 @@
 //! (the error study); [`FallKernel::ns_per_update`] keeps only the last and times the dispatch
 //! with timestamps (the cost).
 
-use downpour_dsl::codegen::Included;
-use downpour_dsl::compile::compile_glsl;
+use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
 use downpour_dsl::includes::IncludeLibrary;
-use downpour_dsl::material::Stage;
 use downpour_dsl::Diagnostics;
 use downpour_runtime::vulkan::{
     write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
@@ -104,18 +102,7 @@ fn method_code(method: FallMethod) -> Result<f32, KernelError> {
 impl FallKernel {
     /// Compiles the kernel against `includes` (the library's `includes/` folder, loaded).
     pub fn new(device: &Device, includes: &IncludeLibrary) -> Result<Self, KernelError> {
-        let modules: Vec<Included> = includes
-            .closure(&["particles".to_owned()])
-            .iter()
-            .filter_map(|name| includes.get(name))
-            .map(|m| Included {
-                name: m.name.clone(),
-                text: m.file.text.clone(),
-                functions_kept: 0,
-                functions_total: 0,
-            })
-            .collect();
-        let spirv = compile_glsl(SOURCE, Stage::Compute, includes, &modules, &[]).map_err(KernelError::Shader)?;
+        let spirv = compile_kernel(SOURCE, includes, &["particles"]).map_err(KernelError::Shader)?;
         let binding = |binding| DescriptorBindingDesc {
             set: 0,
             binding,
@@ -163,30 +150,16 @@ impl FallKernel {
             ],
         );
         let push: Vec<u8> = [count, stride, u32::from(record), 0].iter().flat_map(|v| v.to_le_bytes()).collect();
-        let (layout, pipeline) = (&self.layout, &self.pipeline);
-        let mut timer = self.timer.take();
-        let submitted = device.submit_and_wait("drop fall", |rec| {
-            rec.memory_barrier(Access::HostWrite, Access::ComputeShaderWrite);
-            if let Some(timer) = timer.as_mut() {
-                timer.reset(rec);
-                timer.begin(rec, "drops")?;
-            }
-            rec.bind_pipeline(pipeline);
-            rec.bind_descriptor_set(pipeline, layout, 0, set);
-            rec.push_constants(layout, &push);
-            rec.dispatch(count.div_ceil(GROUP), 1, 1);
-            if let Some(timer) = timer.as_mut() {
-                timer.end(rec, "drops")?;
-            }
-            rec.memory_barrier(Access::ComputeShaderWrite, Access::HostRead);
-            Ok(())
-        });
-        self.timer = timer;
-        submitted?;
-        let ms = match &self.timer {
-            Some(timer) => timer.read()?.first().map_or(0.0, |t| t.milliseconds),
-            None => 0.0,
+        let dispatch = Dispatch {
+            label: "drop fall",
+            pipeline: &self.pipeline,
+            layout: &self.layout,
+            set,
+            push: &push,
+            groups: count.div_ceil(GROUP),
+            after: Access::ComputeShaderWrite,
         };
+        let ms = timed_dispatch(device, &mut self.timer, dispatch)?.unwrap_or(0.0);
         let floats = states.mapped()?.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         Ok((floats, ms))
     }

@@ -11,10 +11,8 @@
 //! against the device), and its cost, a dispatch over every texel of the map per filter (16
 //! texels an invocation), timed with timestamps.
 
-use downpour_dsl::codegen::Included;
-use downpour_dsl::compile::compile_glsl;
+use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
 use downpour_dsl::includes::IncludeLibrary;
-use downpour_dsl::material::Stage;
 use downpour_runtime::frame_data::{ROTATION_TEXTURE_SIZE, SHADOW_MAP_SIZE};
 use downpour_runtime::scene_gpu::rotation_pixels;
 use downpour_runtime::vulkan::vk;
@@ -95,18 +93,7 @@ const RECEIVER_DEPTH: f32 = 0.7;
 
 impl PcfKernel {
     pub fn new(device: &Device, includes: &IncludeLibrary) -> Result<Self, KernelError> {
-        let modules: Vec<Included> = includes
-            .closure(&["shadow".to_owned()])
-            .iter()
-            .filter_map(|name| includes.get(name))
-            .map(|m| Included {
-                name: m.name.clone(),
-                text: m.file.text.clone(),
-                functions_kept: 0,
-                functions_total: 0,
-            })
-            .collect();
-        let spirv = compile_glsl(SOURCE, Stage::Compute, includes, &modules, &[]).map_err(KernelError::Shader)?;
+        let spirv = compile_kernel(SOURCE, includes, &["shadow"]).map_err(KernelError::Shader)?;
         let binding = |binding, kind| DescriptorBindingDesc { set: 0, binding, kind, stages: ShaderStages::COMPUTE };
         let layout = PipelineLayout::new(
             device,
@@ -207,30 +194,16 @@ impl PcfKernel {
             .chain(RECEIVER_DEPTH.to_le_bytes())
             .chain((-1.0f32).to_le_bytes())
             .collect();
-        let (layout, pipeline) = (&self.layout, &self.pipeline);
-        let mut timer = self.timer.take();
-        let submitted = device.submit_and_wait("shadow pcf", |rec| {
-            rec.memory_barrier(Access::HostWrite, Access::ComputeShaderRead);
-            if let Some(timer) = timer.as_mut() {
-                timer.reset(rec);
-                timer.begin(rec, "pcf")?;
-            }
-            rec.bind_pipeline(pipeline);
-            rec.bind_descriptor_set(pipeline, layout, 0, set);
-            rec.push_constants(layout, &push);
-            rec.dispatch(count.div_ceil(64), 1, 1);
-            if let Some(timer) = timer.as_mut() {
-                timer.end(rec, "pcf")?;
-            }
-            rec.memory_barrier(Access::ComputeShaderWrite, Access::HostRead);
-            Ok(())
-        });
-        self.timer = timer;
-        submitted?;
-        let ms = match &self.timer {
-            Some(timer) => timer.read()?.first().map(|t| t.milliseconds),
-            None => None,
+        let dispatch = Dispatch {
+            label: "shadow pcf",
+            pipeline: &self.pipeline,
+            layout: &self.layout,
+            set,
+            push: &push,
+            groups: count.div_ceil(64),
+            after: Access::ComputeShaderRead,
         };
+        let ms = timed_dispatch(device, &mut self.timer, dispatch)?;
         let floats = lit.mapped()?.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         Ok((floats, ms))
     }
