@@ -193,11 +193,10 @@ fn the_study_covers_the_sequences_the_effect_takes() {
     }
 }
 
-/// Writes the post sections into `DOWNPOUR_POST_REPORT` (a temporary folder without it) and
-/// prints the markdown: `cargo test -p downpour-studies --release --test post -- --ignored
-/// --nocapture`.
+/// The post sections of the accuracy report, written on their own (about 6 s on lavapipe):
+/// four sections and both plots. With `DOWNPOUR_POST_REPORT` set they go there, and
+/// `-- --nocapture` prints the markdown.
 #[test]
-#[ignore = "renders the glow and times the kernels: a minute on lavapipe"]
 fn the_post_sections_are_written_with_their_plots() {
     let temp = tempfile::tempdir().expect("a temporary folder");
     let out = std::env::var_os("DOWNPOUR_POST_REPORT").map_or(temp.path().to_owned(), Into::into);

@@ -163,10 +163,9 @@ fn the_bakes_noise_falls_faster_than_one_over_root_n_and_two_seeds_agree() {
     assert_eq!(rays_traced(4), 8);
 }
 
-/// The report's sections on their own, written into a temporary folder (seconds in release;
-/// `cargo test --release -p downpour-studies --test shading -- --ignored`).
+/// The report's sections on their own, written into a temporary folder (about 9 s on
+/// lavapipe): the three headings and their plots; `DOWNPOUR_SHADING_OUT` keeps a copy.
 #[test]
-#[ignore]
 fn the_report_sections_write_their_markdown_and_plots() {
     let out = tempfile::tempdir().unwrap();
     let device = common::validating_device();
