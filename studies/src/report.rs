@@ -102,3 +102,31 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
     std::fs::rename(&tmp, &path).map_err(io(&path))?;
     Ok(path)
 }
+
+/// A figure for a table: one decimal of scientific notation, `∞` where it is not finite.
+pub(crate) fn sci(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.1e}")
+    } else {
+        "∞".to_owned()
+    }
+}
+
+/// Milliseconds (or nanoseconds) to two decimals, `–` where there is no figure (a device
+/// without timestamps, a setting not rendered).
+pub(crate) fn optional_time(v: Option<f64>) -> String {
+    v.map_or("–".to_owned(), |v| format!("{v:.2}"))
+}
+
+/// Bytes as MiB to one decimal.
+pub(crate) fn mib(bytes: u64) -> String {
+    format!("{:.1} MiB", bytes as f64 / f64::from(1u32 << 20))
+}
+
+/// The repository root the include folder `includes` sits in.
+pub(crate) fn repository(includes: &Path) -> &Path {
+    match includes.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}

@@ -17,7 +17,7 @@ use super::study::{
     drift_rows, euler_rows, lag_rows, step_rows, stiff_row, DriftRow, LagRow, RainSource, Schedule, Statistic, StepRow,
     StepStudy, StiffRow, NAIVE_TRAIL_FRACTION,
 };
-use crate::report::{io, ReportError};
+use crate::report::{io, sci, ReportError};
 use crate::water::plot::{legend, write_log_log, Series};
 
 /// Seeds of the step-size study, each run at every step size.
@@ -34,14 +34,6 @@ pub const LAG_SUBSTEPS: [u32; 5] = [1, 2, 4, 16, 64];
 pub const STIFF_RATES: [f64; 3] = [0.0, 30.0, 1.0e7];
 /// k·dt of the exact-against-Euler comparison.
 pub const EULER_KDT: f64 = 100.0;
-
-fn sci(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.1e}")
-    } else {
-        "∞".to_owned()
-    }
-}
 
 fn error_cell(row: &StepRow, reference: &StepRow, statistic: Statistic) -> String {
     let (e, se) = row.error(reference, statistic);

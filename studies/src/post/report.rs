@@ -16,7 +16,7 @@ use super::glow::{self, measure, measure_full_size, Glow, GlowError, KernelDiffe
 use super::kernel::{Function, ScalarKernel};
 use super::render::{self, GlowCost};
 use super::tonemap::{self, CurveError};
-use crate::report::{io, ReportError};
+use crate::report::{io, mib, optional_time, repository, ReportError};
 use crate::water::plot::{legend, write_log_log_labelled, PlotLabels, Series};
 
 /// The sequences of offsets of the glow study; the effect's `passes` takes `0 .. passes`.
@@ -199,22 +199,13 @@ pub fn fresnel_rows() -> Vec<FresnelRow> {
     rows
 }
 
+/// [`crate::report::sci`], with an exact 0 (a full-size glow's grid error) as `0`.
 fn sci(v: f64) -> String {
     if v == 0.0 {
         "0".to_owned()
-    } else if v.is_finite() {
-        format!("{v:.1e}")
     } else {
-        "∞".to_owned()
+        crate::report::sci(v)
     }
-}
-
-fn ns(v: Option<f64>) -> String {
-    v.map_or("–".to_owned(), |v| format!("{v:.2}"))
-}
-
-fn mib(bytes: u64) -> String {
-    format!("{:.1} MiB", bytes as f64 / f64::from(1u32 << 20))
 }
 
 /// `a`, `a and b`, `a, b and c`.
@@ -242,10 +233,7 @@ pub fn write_sections(
     includes: &Path,
     command: &str,
 ) -> Result<(), ReportError> {
-    let root = match includes.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
+    let root = repository(includes);
     let settings: Vec<u32> = (PASSES.0..=PASSES.1).collect();
     let costs = render::glow_costs(device, root, &settings, SWEEPS, FRAMES, SIZE)?;
     write_glow_section(md, out, command, &device.info().name, &costs)?;
@@ -597,9 +585,9 @@ fn write_tonemap_section(
          subtracted; that chain timed against itself differs by {} ns, the resolution; on a device opened for the \
          timings, since on lavapipe one that has rendered frames stops bracketing a dispatch with its timestamps): the four-point spline {} \
          ns, E itself {} ns. Reproduce: `{command}`.\n",
-        ns(resolution),
-        ns(tone_ns[0]),
-        ns(tone_ns[1]),
+        optional_time(resolution),
+        optional_time(tone_ns[0]),
+        optional_time(tone_ns[1]),
     );
     let _ = writeln!(
         md,
@@ -726,8 +714,8 @@ fn write_fresnel_section(
         fresnel::f0(fresnel::WATER),
         fresnel::GLASS,
         fresnel::SAMPLES,
-        ns(resolution),
-        ns(exact_ns),
+        optional_time(resolution),
+        optional_time(exact_ns),
     );
     let _ = writeln!(
         md,
@@ -746,7 +734,7 @@ fn write_fresnel_section(
             e.mean_solid,
             e.mean_projected,
             e.mean_angle,
-            ns(*c)
+            optional_time(*c)
         );
     }
     let mut reading = String::from("\nReading it: ");

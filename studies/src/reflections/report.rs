@@ -15,7 +15,7 @@ use downpour_runtime::vulkan::Device;
 use super::render::{self, StreakCost, Variant, EFFECT, FULL_EFFECT, STREAK_PASSES};
 use super::resample::{self, half_against_full, Downsample, ResampleError};
 use super::streak::{measure, Streak, StreakError};
-use crate::report::{io, ReportError};
+use crate::report::{io, mib, optional_time, repository, sci, ReportError};
 use crate::water::plot::{legend, write_log_log, Series};
 
 /// Taps a side of the study.
@@ -74,30 +74,6 @@ pub fn resample_rows(streak: &Streak) -> Vec<(String, ResampleError, ResampleErr
             (name, half_against_full(&s, streak, Downsample::Box), half_against_full(&s, streak, Downsample::Point))
         })
         .collect()
-}
-
-fn sci(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.1e}")
-    } else {
-        "∞".to_owned()
-    }
-}
-
-fn ms(v: Option<f64>) -> String {
-    v.map_or("–".to_owned(), |v| format!("{v:.2}"))
-}
-
-fn mib(bytes: u64) -> String {
-    format!("{:.1} MiB", bytes as f64 / f64::from(1u32 << 20))
-}
-
-/// The repository root the include folder `includes` sits in.
-fn repository(includes: &Path) -> &Path {
-    match includes.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    }
 }
 
 /// Runs the reflection studies and appends their sections to `md`, the plot into `out`: the
@@ -175,7 +151,7 @@ fn write_streak_section(
     let cell = |i: usize, of: fn(&StreakCost) -> f64| {
         let streak = rows.get(i).map_or(Streak { taps: 0, ..*default }, |r| r.streak);
         if render::accepts(effect, &streak) {
-            ms(costs[i].as_ref().map(of))
+            optional_time(costs[i].as_ref().map(of))
         } else {
             "refused".to_owned()
         }
@@ -591,10 +567,10 @@ fn write_resample_section(
             h / div,
             mib(bytes),
             mib(effect_bytes(effect, HD)),
-            ms(pass(o, name, "proxies")),
-            ms(pass(o, name, STREAK_PASSES[0])),
-            ms(pass(o, name, STREAK_PASSES[1])),
-            ms(effect_ms(o, name)),
+            optional_time(pass(o, name, "proxies")),
+            optional_time(pass(o, name, STREAK_PASSES[0])),
+            optional_time(pass(o, name, STREAK_PASSES[1])),
+            optional_time(effect_ms(o, name)),
         );
     }
     let (half, full, none) = (r.half.frames.last(), r.full.frames.last(), r.none.frames.last());

@@ -6,7 +6,7 @@
 //! [`write_sections`] runs them and appends the tables and the plots.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use downpour_dsl::build::load_effects;
 use downpour_dsl::includes::IncludeLibrary;
@@ -18,7 +18,7 @@ use super::bake::{bake_noise, rays_traced, BakeStudy, RAYS, REFERENCE_RAYS, REPE
 use super::kernel::{device_pcf, GpuPcf};
 use super::pcf::{self, DiskKind, PcfRow, PcfSetup, RADIUS_TEXELS, REFERENCE_TAPS};
 use super::sobel::{self, SobelRow};
-use crate::report::{io, ReportError};
+use crate::report::{io, repository, sci, ReportError};
 use crate::water::plot::{legend, write_log_log_labelled, PlotLabels, Series};
 
 /// The scene the bake study bakes (a box's shadow on a plane: 128² and 64² lightmaps).
@@ -27,14 +27,6 @@ pub const BAKE_SCENE: &str = "scenes/test_shadow/scene.toml";
 pub const BAKE_THREADS: usize = 1;
 /// The reference taps the PCF reference is checked against.
 pub const REFERENCE_CHECK_TAPS: usize = 16384;
-
-/// The repository root the include folder `includes` sits in.
-fn repository(includes: &Path) -> PathBuf {
-    match includes.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
 
 /// The library's `POISSON_DISK_8`, from `includes/math.glsl`.
 pub fn library_disk(includes: &Path) -> Result<Vec<[f64; 2]>, ReportError> {
@@ -61,14 +53,6 @@ pub fn reference_change(setup: &PcfSetup, taps: usize) -> f64 {
         .iter()
         .map(|px| (pcf::pcf(&tiles[px.occluder], &finer, [1.0, 0.0], px.p) - px.reference).abs())
         .fold(0.0, f64::max)
-}
-
-fn sci(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.1e}")
-    } else {
-        "∞".to_owned()
-    }
 }
 
 /// Timed rounds of the filters over the map (each filter's smallest time is reported).
