@@ -4,7 +4,7 @@
 //! resolved against the library; a block of objects is an excerpt of the ToyShop scene, line for
 //! line; a block of an effect file's tables is an excerpt of that effect file. Blocks that
 //! include a whole file (`{{#include …}}`) show the file itself. A block of any other kind fails
-//! the test, so no example goes unchecked.
+//! the test, so no example goes unchecked. The scene-file chapter's whole scene is built too.
 
 mod common;
 
@@ -87,4 +87,34 @@ fn the_rain_chapters_examples_are_what_the_tool_takes() {
         }
     }
     assert!(checked >= 5, "only {checked} examples found");
+}
+
+/// The scene-file chapter (`scenes.md`) shows one whole scene: it parses as a scene of the
+/// ToyShop folder (whose meshes and lightmaps it names) and builds against the library, so its
+/// keys, commented options included once uncommented, are the tool's.
+#[test]
+fn the_scene_chapters_example_is_a_scene_that_builds() {
+    let blocks = toml_blocks("scenes.md");
+    assert_eq!(blocks.len(), 1, "scenes.md shows one scene");
+    let folder = repo().join("scenes/toyshop");
+    let parse = |text: String| {
+        let file = Arc::new(SourceFile::new("book/src/scenes.md", folder.join("book_example.toml"), text));
+        parse_scene(file, folder.clone())
+    };
+    let scene = parse(blocks[0].clone()).unwrap_or_else(|d| panic!("scenes.md's example does not parse:\n{d}"));
+    let library = build::load_library(&LibraryPaths::in_repository(&repo())).unwrap_or_else(|d| panic!("{d}"));
+    build::plan_for_scene(library, &scene, 1000).unwrap_or_else(|d| panic!("scenes.md's example does not build:\n{d}"));
+    // The optional keys it shows commented out are keys of the tool too.
+    let uncommented: String = blocks[0]
+        .lines()
+        .map(|l| match l.trim_start().strip_prefix("# ") {
+            Some(rest) if rest.starts_with("root =") || rest.starts_with("jacobi_tolerance =") => {
+                rest.split('#').next().unwrap_or("").to_owned()
+            }
+            _ => l.to_owned(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(uncommented.contains("root = \"..\"") && uncommented.contains("jacobi_tolerance = 0.01"));
+    parse(uncommented).unwrap_or_else(|d| panic!("scenes.md's commented options do not parse:\n{d}"));
 }
