@@ -12,3 +12,7 @@ out=target/downpour/toyshop
     --frames 3 --size 320x180 --out "$out"
 echo "ToyShop frames: $out/frame_0000.png to $out/frame_0002.png"
 echo "render report:  $out/report.md (and $out/report.json)"
+# The book's gallery: one frame of each of the corner's shots, named after the chapter's figures.
+./target/release/downpour render scenes/toyshop/scene.toml --pack target/downpour/library.pack \
+    --shot all --size 640x360 --out book/src/gallery
+echo "gallery:        book/src/gallery/shots.md"

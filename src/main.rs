@@ -123,8 +123,12 @@ enum Command {
         #[command(flatten)]
         library: LibraryArgs,
         /// Frames to render, at least one (default: the scene's).
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "shot")]
         frames: Option<u32>,
+        /// Render the scene's `[[shots]]` entry NAME alone, into NAME.png (repeatable); `all`
+        /// renders every shot and writes their index, shots.md.
+        #[arg(long, value_name = "NAME")]
+        shot: Vec<String>,
         /// Output size WIDTHxHEIGHT (default: the scene's resolution).
         #[arg(long)]
         size: Option<String>,
@@ -457,13 +461,26 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
-        Command::Render { scene, pack, library, frames, size, out, device, validate, keep_unused, memory_budget } => {
+        Command::Render {
+            scene,
+            pack,
+            library,
+            frames,
+            shot,
+            size,
+            out,
+            device,
+            validate,
+            keep_unused,
+            memory_budget,
+        } => {
             render_cmd::render(render_cmd::RenderArgs {
                 scene,
                 pack,
                 materials: library.materials,
                 includes: library.includes,
                 frames,
+                shots: shot,
                 size,
                 out,
                 device,

@@ -18,7 +18,7 @@ use std::sync::Arc;
 use downpour_dsl::build::{self, BuildOptions, Library, LibraryPaths, DEFAULT_PACK_BUDGET};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::reach;
-use downpour_dsl::scene::Scene;
+use downpour_dsl::scene::{Scene, Shot};
 use downpour_dsl::scene_parse::check_against_library;
 use downpour_dsl::{Diagnostic, Diagnostics};
 use downpour_runtime::render::{RenderError, RenderOptions};
@@ -34,6 +34,8 @@ pub struct RenderArgs {
     pub materials: PathBuf,
     pub includes: PathBuf,
     pub frames: Option<u32>,
+    /// `--shot` names; `all` is every shot of the scene.
+    pub shots: Vec<String>,
     pub size: Option<String>,
     pub out: PathBuf,
     pub device: Option<String>,
@@ -160,6 +162,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         scene.memory_budget = u64::from(mib) << 20;
     }
     let size = args.size.as_deref().map(parse_size).transpose()?;
+    let shots = chosen_shots(&scene, &args.shots)?;
     let paths = library_paths(&args, &scene);
     let library = scene_library(&args, &paths)?;
     // `build --scene`'s checks, in its order: the scene against the library before any pack is
@@ -176,6 +179,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         frames: args.frames,
         size,
         out_dir: Some(args.out.clone()),
+        last_frame_as: None,
         device: DeviceOptions {
             selector: selector(args.device.as_deref()),
             validate: args.validate,
@@ -194,6 +198,9 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     };
     if let Some(dir) = options.pipeline_cache.as_deref().and_then(Path::parent) {
         std::fs::create_dir_all(dir).map_err(|e| Failure::Internal(e.into()))?;
+    }
+    if !shots.is_empty() {
+        return render_shots(&scene, &shots, pack, &options, args.shots.iter().any(|s| s == "all"));
     }
     let output = downpour_runtime::render::render(&scene, pack, &options).map_err(|e| render_failure(e, &scene))?;
     let r = &output.report;
@@ -223,6 +230,100 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         )));
     }
     Ok(())
+}
+
+/// The shots `--shot` names, in the scene's order; `all` is every one. An unknown name is a
+/// user error naming the scene's shots, before anything is read or written.
+fn chosen_shots(scene: &Scene, names: &[String]) -> Result<Vec<Shot>, Failure> {
+    if names.is_empty() {
+        return Ok(Vec::new());
+    }
+    let known: Vec<&str> = scene.shots.iter().map(|s| s.name.as_str()).collect();
+    if scene.shots.is_empty() {
+        return Err(user(format!("scene `{}` has no [[shots]]", scene.name)));
+    }
+    for name in names.iter().filter(|n| *n != "all") {
+        if scene.shot(name).is_none() {
+            let mut d = Diagnostic::plain(format!("scene `{}` has no shot `{name}`", scene.name));
+            d.hint = Some(match downpour_dsl::parse::closest(name, &known) {
+                Some(c) => format!("did you mean `{c}`? (or `all`)"),
+                None => format!("its shots are {}, or `all`", known.join(", ")),
+            });
+            return Err(Failure::User(d.into()));
+        }
+    }
+    let all = names.iter().any(|n| n == "all");
+    Ok(scene.shots.iter().filter(|s| all || names.contains(&s.name)).cloned().collect())
+}
+
+/// Renders each shot into `NAME.png` in the output folder and, for `all`, their index
+/// `shots.md`: each shot's image beside its caption, the frame and its cost, and the image of
+/// the same shot before a change where `before/NAME.png` is there.
+fn render_shots(
+    scene: &Scene,
+    shots: &[Shot],
+    pack: Arc<Pack>,
+    options: &RenderOptions,
+    index: bool,
+) -> Result<(), Failure> {
+    let mut rows = Vec::new();
+    for shot in shots {
+        let shot_scene = scene.for_shot(shot);
+        let options = RenderOptions { last_frame_as: Some(shot.name.clone()), ..options.clone() };
+        let output = downpour_runtime::render::render(&shot_scene, pack.clone(), &options)
+            .map_err(|e| render_failure(e, &shot_scene))?;
+        let r = &output.report;
+        eprintln!(
+            "shot {} (frame {} of {}) at {}x{} on {}: GPU {:.2} ms, CPU {:.2} ms per frame (median) → {}",
+            shot.name,
+            scene.shot_frame(shot),
+            scene.name,
+            r.width,
+            r.height,
+            r.device,
+            r.gpu_ms_total(),
+            r.cpu_ms_median(),
+            args_out(&options).join(format!("{}.png", shot.name)).display()
+        );
+        if options.device.validate && r.validation_messages > 0 {
+            return Err(Failure::Internal(anyhow::anyhow!(
+                "the validation layer reported {} messages:\n{}",
+                r.validation_messages,
+                r.validation.join("\n")
+            )));
+        }
+        rows.push((shot, r.width, r.height, r.device.clone(), r.gpu_ms_total()));
+    }
+    if index {
+        let out = args_out(options);
+        let mut md = format!(
+            "# Gallery: {}\n\nOne frame of each of the scene's shots, named after the chapter's figures they \
+             should match; written by `downpour render {} --shot all --out {}`. Where an image of \
+             the shot before a change is kept (`before/NAME.png`), it is shown first.\n",
+            scene.name,
+            crate::display(&scene.root),
+            crate::display(&out)
+        );
+        for (shot, w, h, device, gpu) in rows {
+            md.push_str(&format!("\n## {}\n\n{}\n\n", shot.name, shot.caption));
+            if out.join("before").join(format!("{}.png", shot.name)).is_file() {
+                md.push_str(&format!("![{0}, before](before/{0}.png)\n", shot.name));
+            }
+            md.push_str(&format!(
+                "![{0}]({0}.png)\n\n*Frame {1} (t = {2} s), {w}×{h}, {device}: {gpu:.1} ms of GPU time.*\n",
+                shot.name,
+                scene.shot_frame(shot),
+                shot.time
+            ));
+        }
+        let path = out.join("shots.md");
+        std::fs::write(&path, md).map_err(|e| Failure::Internal(anyhow::anyhow!("writing {}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+fn args_out(options: &RenderOptions) -> PathBuf {
+    options.out_dir.clone().unwrap_or_default()
 }
 
 pub fn devices(validate: bool) -> Result<(), Failure> {

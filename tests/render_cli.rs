@@ -430,3 +430,31 @@ fn the_memory_budget_refuses_an_allocation_past_it() {
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("over the scene's budget of 2097152 bytes (2.0 MiB)"), "{stderr}");
 }
+
+/// A shot is the frame at its time of a render from the start: `--shot drops` (frame 3 of the
+/// rain scene, whose drops and splashes move from frame 0) writes `drops.png` alone, byte for
+/// byte the `frame_0003.png` of a four-frame render, and no other frame or report. An unknown
+/// shot, or `--shot` with `--frames`, exits 1 and writes nothing.
+#[test]
+fn a_shot_is_its_frame_of_a_render_from_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let (frames, shot) = (dir.path().join("frames"), dir.path().join("shot"));
+    let arg = |p: &Path| p.to_string_lossy().into_owned();
+    let size = ["--size", "96x54"];
+    let plain = render(&[&["scenes/rain", "--frames", "4", "--out", &arg(&frames)][..], &size].concat(), &[]);
+    assert!(plain.status.success(), "{}", stderr_of(&plain));
+    let one = render(&[&["scenes/rain", "--shot", "drops", "--out", &arg(&shot)][..], &size].concat(), &[]);
+    assert!(one.status.success(), "{}", stderr_of(&one));
+    let written: Vec<String> =
+        fs::read_dir(&shot).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(written, ["drops.png"], "a shot writes its image alone");
+    let expected = fs::read(frames.join("frame_0003.png")).unwrap();
+    assert!(fs::read(shot.join("drops.png")).unwrap() == expected, "the shot differs from frame 3 of the render");
+    assert_ne!(fs::read(frames.join("frame_0000.png")).unwrap(), expected, "the rain does not move: a weak test");
+
+    let out = dir.path().join("none");
+    let unknown = render(&["scenes/rain", "--shot", "drop", "--out", &arg(&out)], &[]);
+    assert_user_error(&unknown, &out, &["scene `rain` has no shot `drop`", "did you mean `drops`?"]);
+    let both = render(&["scenes/rain", "--shot", "drops", "--frames", "2", "--out", &arg(&out)], &[]);
+    assert_user_error(&both, &out, &["the argument '--shot <NAME>' cannot be used with '--frames <FRAMES>'"]);
+}

@@ -1,7 +1,7 @@
 //! The ToyShop road's puddle depth map (chapter section 3.7, Figure 29): where the rain stands
 //! and how deep, as an artist would paint it, here a few soft blobs placed in world metres.
 //!
-//! The material samples the map with the road's `uv0`, which is its lightmap layout (the
+//! The material samples the map with the road's `uv1`, which is its lightmap layout (the
 //! mesh convention in the crate docs), so the generator rasterises every road triangle into
 //! the map and evaluates the blobs at the world position of each texel. Texels between charts
 //! take their neighbours' values, so filtering at a chart's edge does not darken it.

@@ -23,6 +23,25 @@ pub struct CameraKey {
     pub target: [f32; 3],
 }
 
+/// A named frame of the scene, after a figure of the chapter it should match: `render --shot
+/// NAME` renders the scene up to the shot's frame (the simulations run from the start, as in
+/// any render) and writes that frame alone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shot {
+    /// Letters, digits, `_` and `-`: the image's file name.
+    pub name: String,
+    /// The chapter's figure and what the frame shows, as its caption reads.
+    pub caption: String,
+    /// Scene time of the frame, seconds: the frame rendered is the one at or just after it.
+    pub time: f32,
+    /// Where the camera stands and looks for the whole render; the scene's camera path when
+    /// absent.
+    pub view: Option<([f32; 3], [f32; 3])>,
+    /// Vertical field of view in degrees, instead of the camera's.
+    pub fov: Option<f32>,
+    pub span: Range<usize>,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
     /// Vertical field of view in degrees.
@@ -252,6 +271,8 @@ pub struct Scene {
     pub lightmap_range: f32,
     /// The puddle ripple simulation's settings (`[water]`), if the scene has them.
     pub water: Option<Water>,
+    /// The named frames of `[[shots]]`, in the order written.
+    pub shots: Vec<Shot>,
 }
 
 impl Scene {
@@ -269,6 +290,30 @@ impl Scene {
 
     pub fn effect(&self, effect: &str) -> Option<&EffectUse> {
         self.effects.iter().find(|e| e.name == effect)
+    }
+
+    /// The frame of `shot`: the first whose time (`frame / rate`) is at or after the shot's.
+    pub fn shot_frame(&self, shot: &Shot) -> u32 {
+        // A hair of slack so that `time = 0.5` at 24 frames per second is frame 12, not 13.
+        (f64::from(shot.time) * f64::from(self.rate) - 1e-4).ceil().max(0.0) as u32
+    }
+
+    /// The scene as `shot` renders it: its camera fixed at the shot's view (and field of view)
+    /// when it names one, and frames up to and including the shot's.
+    pub fn for_shot(&self, shot: &Shot) -> Scene {
+        let mut scene = self.clone();
+        if let Some((position, target)) = shot.view {
+            scene.camera.keys = vec![CameraKey { time: 0.0, position, target }];
+        }
+        if let Some(fov) = shot.fov {
+            scene.camera.fov_y = fov;
+        }
+        scene.frames = self.shot_frame(shot) + 1;
+        scene
+    }
+
+    pub fn shot(&self, name: &str) -> Option<&Shot> {
+        self.shots.iter().find(|s| s.name == name)
     }
 }
 

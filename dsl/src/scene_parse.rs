@@ -22,6 +22,7 @@
 //! [[effects.NAME.keys]]        # time, and the parameters it keyframes
 //! [water]                      # integrator, size, spacing, wave_speed, damping,
 //!                              # jacobi_sweeps, allow_euler, drops_per_second, drop_mass
+//! [[shots]]                    # name, caption, time, position, target, fov
 //! ```
 
 use std::borrow::Cow;
@@ -87,6 +88,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
     let mut fog = Fog { enabled: false, color: [0.1, 0.11, 0.13], start: 10.0, end: 100.0, max: 1.0, glow: 0.0 };
     let mut effects = Vec::new();
     let mut water = None;
+    let mut shots = Vec::new();
     for (key, value) in doc.get_ref().iter() {
         match key.get_ref().as_ref() {
             "scene" => cx.header(value, &mut header, &root),
@@ -101,11 +103,12 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
             }
             "effects" => effects = cx.effects(value),
             "water" => water = cx.water(value),
+            "shots" => shots = cx.array_of_tables(value, "shots", |cx, t, span| cx.shot(t, span)),
             other => cx.unknown_key(
                 key,
                 other,
                 "at the top level",
-                &["scene", "camera", "objects", "lights", "lightning", "fog", "effects", "water"],
+                &["scene", "camera", "objects", "lights", "lightning", "fog", "effects", "water", "shots"],
             ),
         }
     }
@@ -125,6 +128,13 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
             let (line, _) = file.line_col(first.span.start);
             cx.error(o.span.clone(), format!("two objects are named `{}`", o.name)).hint =
                 Some(format!("the first is at line {line}; object names are unique"));
+        }
+    }
+    for (i, s) in shots.iter().enumerate() {
+        if let Some(first) = shots[..i].iter().find(|p: &&Shot| p.name == s.name) {
+            let (line, _) = file.line_col(first.span.start);
+            cx.error(s.span.clone(), format!("two shots are named `{}`", s.name)).hint =
+                Some(format!("the first is at line {line}; shot names are unique"));
         }
     }
     let files_root = header.files_root.as_ref().map_or_else(|| root.clone(), |(p, _)| p.clone());
@@ -173,6 +183,7 @@ pub fn parse_scene(file: Arc<SourceFile>, root: PathBuf) -> Result<Scene, Diagno
         ambient: header.ambient,
         lightmap_range: header.lightmap_range,
         water,
+        shots,
     })
 }
 
@@ -579,6 +590,63 @@ impl Cx {
             return None;
         }
         Some((CameraKey { time, position, target }, span))
+    }
+
+    fn shot(&mut self, table: &DeTable, span: Range<usize>) -> Option<Shot> {
+        let (mut name, mut caption, mut time, mut position, mut target, mut fov) = (None, None, None, None, None, None);
+        let mut ok = true;
+        for (key, value) in table.iter() {
+            match key.get_ref().as_ref() {
+                "name" => match self.string(value, "shots.name") {
+                    Some(n)
+                        if !n.is_empty() && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') =>
+                    {
+                        name = Some(n)
+                    }
+                    Some(n) => {
+                        self.error(value.span(), format!("shot name `{n}` is not a file name")).hint =
+                            Some("a shot's name names its image: letters, digits, `_` and `-`".into());
+                        ok = false;
+                    }
+                    None => ok = false,
+                },
+                "caption" => caption = self.string(value, "shots.caption"),
+                "time" => time = self.ranged(value, "shots.time", 0.0, f64::INFINITY, false),
+                "position" => position = self.numbers::<3>(value, "shots.position"),
+                "target" => target = self.numbers::<3>(value, "shots.target"),
+                "fov" => fov = self.ranged(value, "shots.fov", 0.0, 179.0, true),
+                other => self.unknown_key(
+                    key,
+                    other,
+                    "in [[shots]]",
+                    &["name", "caption", "time", "position", "target", "fov"],
+                ),
+            }
+        }
+        let Some(name) = name else {
+            if ok && !table.contains_key("name") {
+                self.error(span, "a shot needs a `name`").hint =
+                    Some("`render --shot NAME` renders it, into NAME.png".into());
+            }
+            return None;
+        };
+        let view = match (position, target) {
+            (Some(p), Some(t)) if p == t => {
+                self.error(span, "the shot's `position` and `target` are the same point").hint =
+                    Some("the camera looks from `position` towards `target`".into());
+                return None;
+            }
+            (Some(p), Some(t)) => Some((p, t)),
+            (None, None) => None,
+            _ => {
+                if table.contains_key("position") != table.contains_key("target") {
+                    self.error(span, "a shot gives both `position` and `target`, or neither").hint =
+                        Some("without them the shot follows the scene's camera path".into());
+                }
+                return None;
+            }
+        };
+        Some(Shot { name, caption: caption.unwrap_or_default(), time: time.unwrap_or(0.0), view, fov, span })
     }
 
     fn check_sorted(&mut self, times: impl Iterator<Item = (f32, Range<usize>)>, what: &str) {

@@ -78,6 +78,17 @@ fn a_scene_using_every_table_parses_to_what_it_says() {
         Some(&SceneValue::Float(1.5))
     );
     assert!(scene.enables("street") && scene.enables("glow") && !scene.enables("water"));
+
+    // A shot renders the frames up to its time (0.5 s at 24 per second is frame 12) with its
+    // own camera, or the camera path when it names none.
+    let close = scene.shot("close_up").expect("the shot is there");
+    assert_eq!((close.caption.as_str(), close.time, close.fov), ("The box from nearer", 0.5, Some(30.0)));
+    let shot = scene.for_shot(close);
+    assert_eq!((scene.shot_frame(close), shot.frames, shot.camera.fov_y), (12, 13, 30.0));
+    assert_eq!(shot.camera.keys.len(), 1);
+    assert_eq!((shot.camera.keys[0].position, shot.camera.keys[0].target), ([0.0, 1.0, -2.0], [0.0, 0.5, 0.0]));
+    let path = scene.for_shot(scene.shot("on_the_path").unwrap());
+    assert_eq!((path.frames, &path.camera), (7, &scene.camera));
 }
 
 fn run_case(case: &Path, library: &Library) -> Result<(), String> {

@@ -7,7 +7,9 @@
 //! Meshes are expanded to plain triangle lists in the interleaved layout of the surface
 //! domain's vertex inputs (position, normal, uv0, uv1, tangent: 14 floats), the layout
 //! [`crate::shaders::vertex_layout`] derives from the reflection. OBJ files carry one set of
-//! texture coordinates, so the lightmap coordinates uv1 repeat uv0.
+//! texture coordinates, the lightmap layout: uv1 is `vt` as stored, and the detail coordinates
+//! uv0 are `vt` times the file's `# metres_per_uv` header (the mesh convention of
+//! `downpour-assets`), texture coordinates in metres; a file without the header has uv0 = uv1.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -55,7 +57,9 @@ impl MeshData {
         let bad = |reason: String| AssetError::Mesh { path: path.to_owned(), reason };
         let text = downpour_dsl::files::read_regular(path, downpour_dsl::files::MAX_MESH_BYTES)
             .map_err(|e| bad(e.to_string()))?;
-        check_obj_lines(&String::from_utf8_lossy(&text)).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
+        let text = String::from_utf8_lossy(&text);
+        check_obj_lines(&text).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
+        let detail_scale = metres_per_uv(&text).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
         let options = tobj::LoadOptions { triangulate: true, single_index: true, ..tobj::LoadOptions::default() };
         let (models, _) = tobj::load_obj(path, &options).map_err(|e| bad(e.to_string()))?;
         let mut triangles = Vec::new();
@@ -85,11 +89,12 @@ impl MeshData {
         if let Some(why) = inside_out(&triangles) {
             return Err(bad(why));
         }
-        Ok(Self::from_triangles(&triangles))
+        Ok(Self::from_triangles(&triangles, detail_scale))
     }
 
     /// Builds the vertex stream; missing normals become face normals, tangents follow uv0.
-    pub fn from_triangles(triangles: &[[Corner; 3]]) -> Self {
+    /// uv1 is each corner's uv, uv0 the same times `detail_scale`.
+    pub fn from_triangles(triangles: &[[Corner; 3]], detail_scale: f32) -> Self {
         let mut vertices = Vec::with_capacity(triangles.len() * 3 * SURFACE_VERTEX_FLOATS);
         let mut lo = Vec3::new(f32::MAX, f32::MAX, f32::MAX);
         let mut hi = Vec3::new(f32::MIN, f32::MIN, f32::MIN);
@@ -107,13 +112,29 @@ impl MeshData {
                 hi = hi.max(p);
                 vertices.extend_from_slice(&p.0);
                 vertices.extend_from_slice(&n.0);
-                vertices.extend_from_slice(&uv);
+                vertices.extend_from_slice(&[uv[0] * detail_scale, uv[1] * detail_scale]);
                 vertices.extend_from_slice(&uv);
                 vertices.extend_from_slice(&[tangent.0[0], tangent.0[1], tangent.0[2], 1.0]);
             }
         }
         Self { vertices, bounds: (lo, hi) }
     }
+}
+
+/// The scale from an OBJ file's `vt` to its detail coordinates: the `# metres_per_uv X` header
+/// line, or 1 without one. A value that is not a positive finite number is an error at its line.
+fn metres_per_uv(text: &str) -> Result<f32, (usize, String)> {
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if words.next() == Some("#") && words.next() == Some("metres_per_uv") {
+            let value = words.next().unwrap_or("");
+            return match value.parse::<f32>() {
+                Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+                _ => Err((n + 1, format!("metres_per_uv must be a positive number of metres, not `{value}`"))),
+            };
+        }
+    }
+    Ok(1.0)
 }
 
 /// The OBJ statements tobj would silently drop, pass on or merge: faces (`f`) of fewer than
@@ -570,7 +591,7 @@ mod tests {
             (Vec3::new(1.0, 0.0, 0.0), None, [1.0, 0.0]),
             (Vec3::new(0.0, 0.0, -1.0), None, [0.0, 1.0]),
         ];
-        let mesh = MeshData::from_triangles(&[tri]);
+        let mesh = MeshData::from_triangles(&[tri], 1.0);
         assert_eq!(mesh.vertex_count(), 3);
         assert_eq!(&mesh.vertices[3..6], &[0.0, 1.0, 0.0]);
         assert_eq!(mesh.bounds.1, Vec3::new(1.0, 0.0, 0.0));

@@ -325,7 +325,7 @@ fn cube() -> MeshData {
             triangles.push([corner(0.0, 0.0), corner(1.0, 1.0), corner(0.0, 1.0)]);
         }
     }
-    MeshData::from_triangles(&triangles)
+    MeshData::from_triangles(&triangles, 1.0)
 }
 
 /// The time of the scene's brightest lightning key, so that the lightning terms are lit.

@@ -108,8 +108,12 @@ pub struct RenderOptions {
     pub size: Option<[u32; 2]>,
     /// Where to write `frame_NNNN.png`, `report.json` and `report.md`.
     pub out_dir: Option<PathBuf>,
+    /// Write the last frame alone, as `NAME.png` in `out_dir`, and no report files: a shot
+    /// (the frames before it run the simulations up to it).
+    pub last_frame_as: Option<String>,
     pub device: DeviceOptions,
-    /// A persistent pipeline cache file, loaded and saved back.
+    /// A persistent pipeline cache file, loaded and saved back. Encoded (block-compressed)
+    /// textures are cached in the `textures` folder beside it.
     pub pipeline_cache: Option<PathBuf>,
     /// More folders to look for textures in, after the scene's folder.
     pub texture_dirs: Vec<PathBuf>,
@@ -193,8 +197,12 @@ pub fn render_on(
                 None => gpu.push((t.name, vec![t.milliseconds])),
             }
         }
-        if let Some(dir) = &options.out_dir {
-            let path = dir.join(format!("frame_{frame:04}.png"));
+        let file = match &options.last_frame_as {
+            Some(name) => (frame + 1 == frames).then(|| format!("{name}.png")),
+            None => Some(format!("frame_{frame:04}.png")),
+        };
+        if let (Some(dir), Some(file)) = (&options.out_dir, file) {
+            let path = dir.join(file);
             crate::vulkan::write_png(&path, &pixels)?;
             files.push(path);
         }
@@ -259,8 +267,9 @@ pub fn render_on(
         validation: device.validation_messages().iter().take(8).map(|m| m.to_string()).collect(),
         files,
         effects,
+        textures: renderer.textures.stats().clone(),
     };
-    if let Some(dir) = &options.out_dir {
+    if let Some(dir) = options.out_dir.as_ref().filter(|_| options.last_frame_as.is_none()) {
         let write = |name: &str, text: String| {
             let path = dir.join(name);
             std::fs::write(&path, text).map_err(|source| RenderError::Device(RuntimeError::Io { path, source }))

@@ -151,6 +151,7 @@ pub fn street_scene(dir: &Path, name: &str) -> Scene {
         water: None,
         ambient: [0.08, 0.09, 0.11],
         lightmap_range: 16.0,
+        shots: Vec::new(),
     }
 }
 
