@@ -4,6 +4,12 @@
 //! small fixed textures every frame binds (PCF rotations, the stand-in shadow map of a scene
 //! without shadows).
 //!
+//! Textures are block-compressed where the device samples BC formats: what a texture holds
+//! ([`TextureEncoding`]: colour, mask, normal map, data, RGBS) picks its format by one rule
+//! ([`texture_format`]: BC1/BC3 sRGB, BC4, BC5, or uncompressed), its mips are filtered for
+//! what it holds ([`mips`]) and every level is compressed ([`block`]); encoded textures are
+//! kept in a disk cache ([`encoded_cache`]) so a second render does not encode them again.
+//!
 //! Meshes are expanded to plain triangle lists in the interleaved layout of the surface
 //! domain's vertex inputs (position, normal, uv0, uv1, tangent: 14 floats), the layout
 //! [`crate::shaders::vertex_layout`] derives from the reflection. OBJ files carry one set of
@@ -11,8 +17,16 @@
 //! uv0 are `vt` times the file's `# metres_per_uv` header (the mesh convention of
 //! `downpour-assets`), texture coordinates in metres; a file without the header has uv0 = uv1.
 
+pub mod block;
+pub mod encoded_cache;
+pub mod mips;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+
+pub use block::{texture_format, BlockSupport, EncodedTexture};
+pub use encoded_cache::EncodedCache;
+pub use mips::mip_chain;
 
 use crate::math::Vec3;
 use crate::vulkan::{
@@ -283,23 +297,45 @@ impl GpuMesh {
     }
 }
 
-/// How a texture's texels are interpreted.
+/// What a texture's texels hold, which decides how its mips are filtered ([`mip_chain`]) and
+/// how it is stored ([`texture_format`], the rule per kind).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TextureEncoding {
-    /// Colour, stored sRGB and decoded to linear when sampled.
+    /// Colour, stored sRGB and decoded to linear when sampled; mips filtered in linear light.
+    /// BC1 (BC3 where alpha is not all 255).
     Color,
-    /// Data (normals, masks, built-ins) read as stored.
+    /// Data read as stored, every channel (rotations, flipbooks, built-ins): RGBA8.
     Linear,
+    /// One channel of data in r (height, chipping, rain streaks, puddle depth): BC4, whose
+    /// views repeat r into g and b as the grey RGBA8 upload stored it.
+    Mask,
+    /// A tangent-space normal map, x and y in r and g (0.5 = 0): BC5, which keeps those two;
+    /// `normal_from_map` rebuilds z. Mips renormalised.
+    Normal,
     /// An RGBS HDR lightmap: 10-10-10-2 texels, alpha the 2-bit scale (section 3.3.2). One
-    /// level, sampled unfiltered: texels with different scales do not blend into valid ones.
+    /// level, bound to a nearest sampler: texels with different scales do not blend into valid
+    /// ones, so `rgbs_decode_bilinear` (`includes/hdr.glsl`) decodes four and blends those.
     Rgbs,
 }
 
 /// Decoded RGBA8 pixels.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Pixels {
     pub width: u32,
     pub height: u32,
     pub rgba: Vec<u8>,
+}
+
+impl Pixels {
+    /// Every alpha is 255.
+    pub fn is_opaque(&self) -> bool {
+        self.rgba.chunks_exact(4).all(|t| t[3] == 255)
+    }
+
+    /// Opaque and grey (r = g = b everywhere): one channel of data, however the PNG stored it.
+    pub fn is_grey(&self) -> bool {
+        self.rgba.chunks_exact(4).all(|t| t[0] == t[1] && t[1] == t[2] && t[3] == 255)
+    }
 }
 
 /// The built-in textures materials may name instead of a file.
@@ -313,10 +349,20 @@ pub fn builtin(name: &str) -> Option<[u8; 4]> {
     })
 }
 
+/// The largest PNG file read: an 8192² RGBA image of 16-bit channels, incompressible, is
+/// 512 MiB; the decoded size is held to [`downpour_dsl::limits::MAX_TEXTURE_SIDE`] separately.
+const MAX_PNG_BYTES: u64 = 1 << 30;
+
 pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
     let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
-    let file = downpour_dsl::files::open_regular(path).map_err(|e| fail(e.to_string()))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    let bytes = downpour_dsl::files::read_regular(path, MAX_PNG_BYTES).map_err(|e| fail(e.to_string()))?;
+    decode_png(path, &bytes)
+}
+
+/// Decodes the PNG file `bytes` (read from `path`, which errors name).
+fn decode_png(path: &Path, bytes: &[u8]) -> Result<Pixels, AssetError> {
+    let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = decoder.read_info().map_err(|e| fail(e.to_string()))?;
     // From the header, before a byte of the image is allocated.
@@ -338,30 +384,6 @@ pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
     Ok(Pixels { width: info.width, height: info.height, rgba })
 }
 
-/// The mip chain of `pixels` by 2×2 box filtering, level 0 first.
-pub fn mip_chain(pixels: &Pixels) -> Vec<Pixels> {
-    let mut levels = vec![Pixels { width: pixels.width, height: pixels.height, rgba: pixels.rgba.clone() }];
-    while let Some(prev) = levels.last().filter(|p| p.width > 1 || p.height > 1) {
-        let (w, h) = ((prev.width / 2).max(1), (prev.height / 2).max(1));
-        let mut rgba = vec![0u8; (w * h * 4) as usize];
-        for y in 0..h {
-            for x in 0..w {
-                for c in 0..4 {
-                    let mut sum = 0u32;
-                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                        let sx = (2 * x + dx).min(prev.width - 1);
-                        let sy = (2 * y + dy).min(prev.height - 1);
-                        sum += u32::from(prev.rgba[((sy * prev.width + sx) * 4 + c) as usize]);
-                    }
-                    rgba[((y * w + x) * 4 + c) as usize] = ((sum + 2) / 4) as u8;
-                }
-            }
-        }
-        levels.push(Pixels { width: w, height: h, rgba });
-    }
-    levels
-}
-
 /// Packs RGBA8 RGBS texels into `A2B10G10R10` words: rgb widened to 10 bits, the scale
 /// quantised to the 2 bits the chapter's lightmaps keep.
 pub fn pack_rgbs(rgba: &[u8]) -> Vec<u8> {
@@ -374,34 +396,33 @@ pub fn pack_rgbs(rgba: &[u8]) -> Vec<u8> {
         .collect()
 }
 
-/// Creates a sampled image from `pixels` with a full mip chain and leaves it in
+/// Creates a sampled image from `pixels` with a full mip chain (one level for RGBS), in the
+/// format [`texture_format`] gives on this device, and leaves it in
 /// [`Access::FragmentShaderRead`].
 pub fn upload_texture(device: &Device, name: &str, pixels: &Pixels, encoding: TextureEncoding) -> Result<Image> {
-    let format = match encoding {
-        TextureEncoding::Color => vk::Format::R8G8B8A8_SRGB,
-        TextureEncoding::Linear => vk::Format::R8G8B8A8_UNORM,
-        TextureEncoding::Rgbs => vk::Format::A2B10G10R10_UNORM_PACK32,
-    };
-    // RGBS texels do not filter into valid RGBS texels, so lightmaps keep one level.
-    let levels = if encoding == TextureEncoding::Rgbs {
-        vec![Pixels { width: pixels.width, height: pixels.height, rgba: pack_rgbs(&pixels.rgba) }]
-    } else {
-        mip_chain(pixels)
-    };
-    let mut staging_bytes = Vec::new();
-    let mut offsets = Vec::new();
-    for p in &levels {
+    let format = texture_format(encoding, pixels, &BlockSupport::of(device));
+    upload_encoded(device, name, &block::encode(pixels, encoding, format))
+}
+
+/// Creates a sampled image holding `texture`'s levels and leaves it in
+/// [`Access::FragmentShaderRead`].
+pub fn upload_encoded(device: &Device, name: &str, texture: &EncodedTexture) -> Result<Image> {
+    let mut staging_bytes = Vec::with_capacity(texture.bytes() as usize);
+    let mut offsets = Vec::with_capacity(texture.levels.len());
+    for level in &texture.levels {
         offsets.push(staging_bytes.len() as u64);
-        staging_bytes.extend_from_slice(&p.rgba);
+        staging_bytes.extend_from_slice(level);
     }
     let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
-    let desc = ImageDesc::flat(format, pixels.width, pixels.height, usage).with_mip_levels(levels.len() as u32);
+    let desc = ImageDesc::flat(texture.format, texture.width, texture.height, usage)
+        .with_mip_levels(texture.levels.len() as u32);
     let image = Image::new(device, name, desc)?;
     let mut staging = Buffer::new(device, "texture staging", BufferDesc::upload(staging_bytes.len() as u64))?;
     staging.write(0, &staging_bytes)?;
     device.submit_and_wait("texture upload", |rec| {
         rec.transition(&image, Access::Nothing, Access::TransferWrite);
-        // `mip_chain` halves each level down to 1×1, the extents the copy expects.
+        // `mip_chain` halves each level down to 1×1, the extents the copy expects; block levels
+        // are whole blocks (8 or 16 bytes each), so every offset is a multiple of a block.
         for (level, &offset) in offsets.iter().enumerate() {
             rec.copy_buffer_to_image_mip(&staging, offset, &image, level as u32);
         }
@@ -444,74 +465,153 @@ pub fn rotation_pixels(size: u32) -> Pixels {
     Pixels { width: size, height: size, rgba }
 }
 
-/// Textures loaded once per name and encoding.
-#[derive(Default)]
+/// What the textures of a render hold and what encoding them cost: the render report's
+/// texture lines.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TextureStats {
+    /// The block formats the device allowed ([`BlockSupport`]'s text).
+    pub compression: String,
+    /// Per format, in the order first used.
+    pub formats: Vec<FormatStats>,
+    /// CPU milliseconds spent building mip chains and compressing them (cache hits cost none).
+    pub encode_ms: f64,
+    /// Block-compressed textures read from the disk cache instead of encoded.
+    pub cache_hits: usize,
+    /// The disk cache's folder, when there is one.
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// The textures of one format.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FormatStats {
+    /// The Vulkan name (`BC1_RGB_SRGB_BLOCK`).
+    pub format: String,
+    pub block_compressed: bool,
+    pub textures: usize,
+    /// Bytes of their levels as uploaded.
+    pub bytes: u64,
+    /// What the same levels take as RGBA8 texels.
+    pub rgba8_bytes: u64,
+}
+
+impl TextureStats {
+    pub fn textures(&self) -> usize {
+        self.formats.iter().map(|f| f.textures).sum()
+    }
+
+    pub fn block_compressed(&self) -> usize {
+        self.formats.iter().filter(|f| f.block_compressed).map(|f| f.textures).sum()
+    }
+
+    /// Bytes of every texture's levels as uploaded.
+    pub fn bytes(&self) -> u64 {
+        self.formats.iter().map(|f| f.bytes).sum()
+    }
+
+    /// What they would take as RGBA8.
+    pub fn rgba8_bytes(&self) -> u64 {
+        self.formats.iter().map(|f| f.rgba8_bytes).sum()
+    }
+
+    fn add(&mut self, texture: &EncodedTexture) {
+        let format = format!("{:?}", texture.format);
+        let at = match self.formats.iter().position(|f| f.format == format) {
+            Some(at) => at,
+            None => {
+                let block_compressed = texture.is_block_compressed();
+                self.formats.push(FormatStats { format, block_compressed, textures: 0, bytes: 0, rgba8_bytes: 0 });
+                self.formats.len() - 1
+            }
+        };
+        let f = &mut self.formats[at];
+        f.textures += 1;
+        f.bytes += texture.bytes();
+        f.rgba8_bytes += texture.rgba8_bytes();
+    }
+}
+
+/// A texture file as read: its pixels and, for a file, its bytes (the disk cache's key).
+struct Source {
+    pixels: Pixels,
+    file: Option<Vec<u8>>,
+}
+
+/// Textures loaded once per name and encoding, each in the format the rule gives on the
+/// device ([`texture_format`]); block-compressed ones through the disk cache when there is
+/// one.
 pub struct TextureCache {
     images: Vec<Image>,
     by_name: HashMap<(String, TextureEncoding), usize>,
+    sources: HashMap<String, Source>,
+    support: BlockSupport,
+    disk: Option<EncodedCache>,
+    stats: TextureStats,
 }
 
 impl TextureCache {
+    /// A cache for a device allowing `support`, keeping encoded textures in `disk` if given.
+    pub fn new(support: BlockSupport, disk: Option<PathBuf>) -> Self {
+        let stats =
+            TextureStats { compression: support.to_string(), cache_dir: disk.clone(), ..TextureStats::default() };
+        Self {
+            images: Vec::new(),
+            by_name: HashMap::new(),
+            sources: HashMap::new(),
+            support,
+            disk: disk.map(EncodedCache::new),
+            stats,
+        }
+    }
+
     /// The texture `name` (a built-in, a path the scene resolved, or a name tried against each
     /// folder of `search` in turn), taken only where it stays inside one of the search's roots
-    /// (symbolic links and `..` resolved), as an index for [`TextureCache::image`].
+    /// (symbolic links and `..` resolved), as an index for [`TextureCache::image`]. `encoding`
+    /// says what the pixels hold, given them (a built-in is data: never `Color`).
     pub fn load(
         &mut self,
         device: &Device,
         name: &str,
-        encoding: TextureEncoding,
+        encoding: &dyn Fn(&Pixels) -> TextureEncoding,
         search: &[(PathBuf, PathBuf)],
     ) -> Result<usize, AssetError> {
+        if !self.sources.contains_key(name) {
+            let source = read_source(name, search)?;
+            self.sources.insert(name.to_owned(), source);
+        }
+        let source = &self.sources[name];
+        // Built-ins are data whatever they are bound as: black is 0 and white 1 in any encoding.
+        let encoding = match encoding(&source.pixels) {
+            TextureEncoding::Color if source.file.is_none() => TextureEncoding::Linear,
+            other => other,
+        };
         let key = (name.to_owned(), encoding);
         if let Some(&i) = self.by_name.get(&key) {
             return Ok(i);
         }
-        let pixels = match builtin(name) {
-            Some(texel) => Pixels { width: 1, height: 1, rgba: texel.to_vec() },
+        let format = texture_format(encoding, &source.pixels, &self.support);
+        let (width, height) = (source.pixels.width, source.pixels.height);
+        // Only block compression is slow enough to be worth a file.
+        let disk = self.disk.as_ref().zip(source.file.as_deref()).filter(|_| block::BLOCK_FORMATS.contains(&format));
+        let cache_key = disk.map(|(cache, file)| (cache, EncodedCache::key(file, encoding, format)));
+        let cached = cache_key.as_ref().and_then(|(cache, key)| cache.get(key, format, width, height));
+        let texture = match cached {
+            Some(texture) => {
+                self.stats.cache_hits += 1;
+                texture
+            }
             None => {
-                let path = Path::new(name);
-                let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
-                // The path as given (a lightmap the scene resolved), then the name in each folder.
-                let mut candidates = vec![path.to_owned()];
-                if path.is_relative() {
-                    candidates.extend(search.iter().map(|(dir, _)| dir.join(path)));
+                let started = std::time::Instant::now();
+                let texture = block::encode(&source.pixels, encoding, format);
+                self.stats.encode_ms += started.elapsed().as_secs_f64() * 1e3;
+                if let Some((cache, key)) = &cache_key {
+                    // A cache that cannot be written costs the next render an encode, nothing more.
+                    let _ = cache.put(key, &texture);
                 }
-                let inside =
-                    |p: &Path| search.iter().any(|(_, root)| downpour_dsl::files::inside_root(root, p).is_ok());
-                let mut outside = false;
-                let mut found = None;
-                for candidate in candidates.into_iter().filter(|c| c.is_file()) {
-                    if inside(&candidate) {
-                        found = Some(candidate);
-                        break;
-                    }
-                    outside = true;
-                }
-                let found = match (found, outside) {
-                    (Some(found), _) => found,
-                    (None, true) => {
-                        return Err(fail(format!(
-                            "leaves the scene's root folder `{}` and the texture folders",
-                            search.first().map_or_else(String::new, |(_, root)| root.display().to_string())
-                        )));
-                    }
-                    (None, false) => {
-                        return Err(fail(format!(
-                            "not found (looked in {}); built-ins are black, white, gray and flat_normal",
-                            search.iter().map(|(d, _)| d.display().to_string()).collect::<Vec<_>>().join(", ")
-                        )))
-                    }
-                };
-                read_png(&found)?
+                texture
             }
         };
-        // Built-ins are data whatever they are bound as: black is 0 and white 1 in any encoding.
-        let encoding = if builtin(name).is_some() && encoding == TextureEncoding::Color {
-            TextureEncoding::Linear
-        } else {
-            encoding
-        };
-        self.images.push(upload_texture(device, name, &pixels, encoding)?);
+        self.images.push(upload_encoded(device, name, &texture)?);
+        self.stats.add(&texture);
         self.by_name.insert(key, self.images.len() - 1);
         Ok(self.images.len() - 1)
     }
@@ -519,19 +619,57 @@ impl TextureCache {
     pub fn image(&self, index: usize) -> &Image {
         &self.images[index]
     }
+
+    pub fn stats(&self) -> &TextureStats {
+        &self.stats
+    }
+}
+
+/// Reads the texture `name` (see [`TextureCache::load`]).
+fn read_source(name: &str, search: &[(PathBuf, PathBuf)]) -> Result<Source, AssetError> {
+    if let Some(texel) = builtin(name) {
+        return Ok(Source { pixels: Pixels { width: 1, height: 1, rgba: texel.to_vec() }, file: None });
+    }
+    let path = Path::new(name);
+    let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
+    // The path as given (a lightmap the scene resolved), then the name in each folder.
+    let mut candidates = vec![path.to_owned()];
+    if path.is_relative() {
+        candidates.extend(search.iter().map(|(dir, _)| dir.join(path)));
+    }
+    let inside = |p: &Path| search.iter().any(|(_, root)| downpour_dsl::files::inside_root(root, p).is_ok());
+    let mut outside = false;
+    let mut found = None;
+    for candidate in candidates.into_iter().filter(|c| c.is_file()) {
+        if inside(&candidate) {
+            found = Some(candidate);
+            break;
+        }
+        outside = true;
+    }
+    let found = match (found, outside) {
+        (Some(found), _) => found,
+        (None, true) => {
+            return Err(fail(format!(
+                "leaves the scene's root folder `{}` and the texture folders",
+                search.first().map_or_else(String::new, |(_, root)| root.display().to_string())
+            )));
+        }
+        (None, false) => {
+            return Err(fail(format!(
+                "not found (looked in {}); built-ins are black, white, gray and flat_normal",
+                search.iter().map(|(d, _)| d.display().to_string()).collect::<Vec<_>>().join(", ")
+            )))
+        }
+    };
+    let bad = |reason: String| AssetError::Texture { path: found.clone(), reason };
+    let file = downpour_dsl::files::read_regular(&found, MAX_PNG_BYTES).map_err(|e| bad(e.to_string()))?;
+    Ok(Source { pixels: decode_png(&found, &file)?, file: Some(file) })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn mip_chain_ends_at_one_texel_and_averages() {
-        let p = Pixels { width: 4, height: 2, rgba: [[0u8, 0, 0, 255], [255, 255, 255, 255]].repeat(4).concat() };
-        let chain = mip_chain(&p);
-        assert_eq!(chain.iter().map(|l| (l.width, l.height)).collect::<Vec<_>>(), [(4, 2), (2, 1), (1, 1)]);
-        assert_eq!(chain[2].rgba[0], 128);
-    }
 
     #[test]
     fn rgbs_packs_into_10_10_10_2() {

@@ -18,6 +18,8 @@
 //! - [`shading`]: the shadow map's Poisson PCF against the disk it samples, the ripple normals'
 //!   Sobel filter and 8-bit map against a standing wave's gradient, and the lightmap bake's
 //!   noise against its rays per texel.
+//! - [`textures`]: the block-compressed textures (BC1, BC3, BC4, BC5) against RGBA8: error,
+//!   memory and encode time per texture.
 
 pub mod droplets;
 pub mod kernel;
@@ -26,4 +28,5 @@ pub mod rain;
 pub mod reflections;
 pub mod report;
 pub mod shading;
+pub mod textures;
 pub mod water;

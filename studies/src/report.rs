@@ -13,7 +13,8 @@
 //! functions), then the shading approximations: the shadow map's Poisson PCF against the disk
 //! it samples, the ripple normals' Sobel filter and 8-bit map against a standing wave's gradient,
 //! and the lightmap bake's noise against its rays ([`crate::shading::report`], CPU mirrors, the
-//! library's PCF in a kernel on the device, and the library's own bake). The markdown and its PNGs are regenerated together by one command,
+//! library's PCF in a kernel on the device, and the library's own bake), then the textures'
+//! block compression against RGBA8 ([`crate::textures::report`], on the CPU). The markdown and its PNGs are regenerated together by one command,
 //! quoted in the report; the markdown is written atomically (a temporary file, then a rename).
 
 use std::fmt::Write as _;
@@ -95,6 +96,7 @@ pub fn write_accuracy_report(options: &AccuracyOptions) -> Result<PathBuf, Repor
     crate::reflections::report::write_sections(&mut md, out, &device, &options.includes, command)?;
     crate::post::report::write_sections(&mut md, out, &device, &options.includes, command)?;
     crate::shading::report::write_sections(&mut md, out, &device, &options.includes, command)?;
+    crate::textures::report::write_section(&mut md, repository(&options.includes), command);
 
     let path = out.join("accuracy.md");
     let tmp = out.join(".accuracy.md.tmp");

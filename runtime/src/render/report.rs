@@ -1,10 +1,14 @@
 //! The report of a render: per-pass GPU time, CPU time per frame and device memory by
-//! category, as JSON (`report.json`) and Markdown (`report.md`).
+//! category, as JSON (`report.json`) and Markdown (`report.md`). Textures are reported twice
+//! over: the device memory they hold (in `memory.textures`, with the other sampled images),
+//! and, in `textures`, their levels' bytes as uploaded against what the same levels would take
+//! as RGBA8, per format, with the block formats the device allowed and what encoding cost.
 
 use std::path::PathBuf;
 
 use downpour_dsl::checks::CheckSummary;
 
+use crate::scene_gpu::TextureStats;
 use crate::vulkan::MemoryUsage;
 
 /// GPU time of one pass over the frames rendered.
@@ -57,6 +61,8 @@ pub struct RenderReport {
     pub files: Vec<PathBuf>,
     /// Every effect the scene enables, in the frame's order.
     pub effects: Vec<EffectReport>,
+    /// The scene's textures: compressed against uncompressed bytes, formats, encode time.
+    pub textures: TextureStats,
 }
 
 pub(super) fn median(values: &[f64]) -> f64 {
@@ -108,6 +114,23 @@ impl RenderReport {
                 "budget": self.budget_bytes,
                 "within_budget": self.memory.total() <= self.budget_bytes,
             },
+            "textures": {
+                "compression": self.textures.compression,
+                "count": self.textures.textures(),
+                "block_compressed": self.textures.block_compressed(),
+                "bytes": self.textures.bytes(),
+                "rgba8_bytes": self.textures.rgba8_bytes(),
+                "encode_ms": self.textures.encode_ms,
+                "cache_hits": self.textures.cache_hits,
+                "cache_dir": self.textures.cache_dir.as_ref().map(|d| d.display().to_string()),
+                "formats": self.textures.formats.iter().map(|f| serde_json::json!({
+                    "format": f.format,
+                    "block_compressed": f.block_compressed,
+                    "count": f.textures,
+                    "bytes": f.bytes,
+                    "rgba8_bytes": f.rgba8_bytes,
+                })).collect::<Vec<_>>(),
+            },
             "targets": self.targets,
             "effect_memory": self.effect_memory.iter().map(|(e, b)| serde_json::json!({ "effect": e, "bytes": b })).collect::<Vec<_>>(),
             "pipelines": self.pipelines,
@@ -149,6 +172,7 @@ impl RenderReport {
         ] {
             s.push_str(&format!("| {what} | {:.2} |\n", mib(bytes)));
         }
+        s.push_str(&self.textures_markdown());
         s.push_str("\n| effect | GPU ms (median) | MiB | resources |\n|---|---:|---:|---|\n");
         for e in &self.effects {
             s.push_str(&format!(
@@ -169,6 +193,37 @@ impl RenderReport {
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
         s.push_str(&format!("\nValidation messages: {}\n", self.validation_messages));
+        s
+    }
+
+    /// The texture table: compressed against uncompressed texture memory, per format.
+    fn textures_markdown(&self) -> String {
+        let t = &self.textures;
+        let mib = |b: u64| b as f64 / (1024.0 * 1024.0);
+        let mut s = format!(
+            "\nTextures: {} ({} block-compressed; block formats: {}), {:.2} MiB as uploaded against {:.2} MiB \
+             as RGBA8; encoding {:.1} ms, {} from the cache{}\n\n",
+            t.textures(),
+            t.block_compressed(),
+            t.compression,
+            mib(t.bytes()),
+            mib(t.rgba8_bytes()),
+            t.encode_ms,
+            t.cache_hits,
+            t.cache_dir
+                .as_ref()
+                .map_or_else(|| " (none: encoded in memory)".to_owned(), |d| format!(" `{}`", d.display())),
+        );
+        s.push_str("| texture format | textures | MiB | MiB as RGBA8 |\n|---|---:|---:|---:|\n");
+        for f in &t.formats {
+            s.push_str(&format!(
+                "| {} | {} | {:.3} | {:.3} |\n",
+                f.format,
+                f.textures,
+                mib(f.bytes),
+                mib(f.rgba8_bytes)
+            ));
+        }
         s
     }
 }

@@ -24,7 +24,7 @@ use crate::graph::{FrameGraph, GraphBuilder, PassDecl, PassId, TargetDesc, Targe
 use crate::math::{Mat4, Vec3};
 use crate::passes::scene::{self as scene_pass, material_info};
 use crate::passes::{allocate_sets, Bound, Dispatch, Draw, Pairs, Work};
-use crate::scene_gpu::{self, GpuMesh, MeshData, TextureCache, TextureEncoding};
+use crate::scene_gpu::{self, BlockSupport, GpuMesh, MeshData, TextureCache, TextureEncoding};
 use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
@@ -80,8 +80,8 @@ pub(super) struct Renderer<'a> {
     pub(super) captures: Vec<(String, TargetId, Buffer)>,
     /// Which image of each ping-pong pair is current, from frame to frame.
     pub(super) pairs: Pairs,
-    // Kept alive for the descriptor sets that point at them.
-    _textures: TextureCache,
+    /// Kept alive for the descriptor sets that point at them; its statistics go in the report.
+    pub(super) textures: TextureCache,
     _fixed: Vec<Image>,
     _particle_draw: Buffer,
     _samplers: Samplers,
@@ -98,10 +98,28 @@ fn resolve_path(root: &Path, path: &Path) -> PathBuf {
     }
 }
 
-fn texture_encoding(binding: &str) -> TextureEncoding {
-    let colour = ["albedo", "color", "colour", "diffuse"].iter().any(|w| binding.contains(w));
-    if colour && !binding.contains("normal") {
+/// What the texture bound to a material's `binding` holds, from the binding's name and, for
+/// one the name leaves linear, its pixels. With [`scene_gpu::texture_format`] (the format of
+/// each kind, on the device) this is the rule that stores a texture:
+///
+/// | binding | encoding | stored as |
+/// |---|---|---|
+/// | name has `normal` | `Normal` | BC5: x, y (z rebuilt by `normal_from_map`) |
+/// | name has `albedo`, `color`, `colour` or `diffuse` | `Color` | BC1 sRGB; BC3 sRGB with alpha |
+/// | name has `height`, `chipping`, `rain_streaks`, `puddle_depth` or `mask`; or any other name bound to a grey opaque image (r = g = b, a = 255) | `Mask` | BC4, read grey |
+/// | anything else (flipbooks, rainfall streaks, friction) | `Linear` | RGBA8 |
+///
+/// A texture whose sides are not multiples of 4 (the 1×1 built-ins), or on a device that does
+/// not sample the format, is stored uncompressed in the same encoding (RGBA8, sRGB for
+/// colour). Lightmaps are bound by the scene, not by name: RGBS and linear, uncompressed.
+fn texture_encoding(binding: &str, pixels: &scene_gpu::Pixels) -> TextureEncoding {
+    let named = |words: &[&str]| words.iter().any(|w| binding.contains(w));
+    if named(&["normal"]) {
+        TextureEncoding::Normal
+    } else if named(&["albedo", "color", "colour", "diffuse"]) {
         TextureEncoding::Color
+    } else if named(&["height", "chipping", "rain_streaks", "puddle_depth", "mask"]) || pixels.is_grey() {
+        TextureEncoding::Mask
     } else {
         TextureEncoding::Linear
     }
@@ -629,12 +647,15 @@ impl<'a> Renderer<'a> {
                 .map(|t| t.size.extent(frame.output_size))
         });
 
-        let mut textures = TextureCache::default();
+        // Encoded textures are kept beside the pipeline cache (the CLI's `target/downpour/`),
+        // in `textures/`; a render without a pipeline cache file encodes in memory only.
+        let texture_cache = options.pipeline_cache.as_deref().and_then(Path::parent).map(|dir| dir.join("textures"));
+        let mut textures = TextureCache::new(BlockSupport::of(device), texture_cache);
         // Where a texture is looked for, and the root it must stay inside there.
         let mut search = vec![(scene.root.clone(), scene.files_root.clone())];
         search.extend(options.texture_dirs.iter().map(|d| (d.clone(), d.clone())));
-        let black = textures.load(device, "black", TextureEncoding::Linear, &search)?;
-        let white = textures.load(device, "white", TextureEncoding::Linear, &search)?;
+        let black = textures.load(device, "black", &|_| TextureEncoding::Linear, &search)?;
+        let white = textures.load(device, "white", &|_| TextureEncoding::Linear, &search)?;
         let mut buffers: Vec<Buffer> = Vec::new();
 
         // Per object that draws: its parameter block and draw data, shared by its passes.
@@ -709,7 +730,8 @@ impl<'a> Renderer<'a> {
                         let reflection = library.reflection(entry.layout).clone();
                         let mut bound = HashMap::new();
                         for b in reflection.bindings.iter().filter(|b| b.kind == BindingKind::CombinedImageSampler) {
-                            let (name, encoding) = match (b.set, b.name.as_str()) {
+                            // The encoding a binding fixes; `None`: the rule of `texture_encoding`.
+                            let (name, fixed) = match (b.set, b.name.as_str()) {
                                 (1, name) => {
                                     let given = object.params.iter().find(|(p, _)| p == name).map(|(_, v)| v);
                                     let texture = match given {
@@ -725,23 +747,25 @@ impl<'a> Renderer<'a> {
                                         }
                                         None => b.default.clone().unwrap_or_else(|| "black".to_owned()),
                                     };
-                                    (texture, texture_encoding(name))
+                                    (texture, None)
                                 }
                                 (2, "lightmap") => (
                                     object.lightmap.as_ref().map_or("black".to_owned(), |p| {
                                         resolve_path(&scene.root, p).to_string_lossy().into_owned()
                                     }),
-                                    TextureEncoding::Rgbs,
+                                    Some(TextureEncoding::Rgbs),
                                 ),
                                 (2, "lightning_lightmap") => (
                                     object.lightning_lightmap.as_ref().map_or("black".to_owned(), |p| {
                                         resolve_path(&scene.root, p).to_string_lossy().into_owned()
                                     }),
-                                    TextureEncoding::Linear,
+                                    Some(TextureEncoding::Linear),
                                 ),
                                 _ => continue,
                             };
-                            let index = textures.load(device, &name, encoding, &search)?;
+                            let encoding =
+                                |p: &scene_gpu::Pixels| fixed.unwrap_or_else(|| texture_encoding(&b.name, p));
+                            let index = textures.load(device, &name, &encoding, &search)?;
                             bound.insert(b.name.clone(), index);
                         }
                         planned.push(Planned { pass: p, desc, object: Some(o), textures: bound, params_at: 0 });
@@ -788,7 +812,7 @@ impl<'a> Renderer<'a> {
                             let name = b.default.as_deref().unwrap_or("black");
                             bound.insert(
                                 b.name.clone(),
-                                textures.load(device, name, texture_encoding(&b.name), &search)?,
+                                textures.load(device, name, &|p| texture_encoding(&b.name, p), &search)?,
                             );
                         }
                     }
@@ -1070,7 +1094,7 @@ impl<'a> Renderer<'a> {
             display,
             captures,
             pairs,
-            _textures: textures,
+            textures,
             _fixed: vec![rotation, no_shadow],
             _particle_draw: particle_draw,
             _samplers: samplers,

@@ -10,6 +10,7 @@ use ash::vk;
 
 use super::barrier::{self, Access};
 use super::buffer::Buffer;
+use super::conv;
 use super::descriptor::PipelineLayout;
 use super::device::{Device, DeviceShared};
 use super::error::{vk_error, Result, RuntimeError};
@@ -248,7 +249,10 @@ impl<'a> CommandRecorder<'a> {
 
     /// Copies tightly packed texels from `offset` bytes into `buffer` into mip `level`, layer 0
     /// of `image` (in `TRANSFER_DST_OPTIMAL`): the whole level, `max(1, size >> level)` texels
-    /// on a side.
+    /// on a side. For a block-compressed format the buffer holds whole 4×4 blocks,
+    /// `ceil(w / 4) × ceil(h / 4)` of them (one for a 2×2 or 1×1 level): the region keeps the
+    /// level's true extent, which Vulkan allows for a copy that reaches the level's edge, and a
+    /// row length of 0 means rows of whole blocks.
     pub fn copy_buffer_to_image_mip(&mut self, buffer: &Buffer, offset: u64, image: &Image, level: u32) {
         debug_assert!(level < image.desc().mip_levels, "mip {level} of a {}-level image", image.desc().mip_levels);
         let mut region = whole_layer_copy(image);
@@ -256,9 +260,13 @@ impl<'a> CommandRecorder<'a> {
         region.image_subresource.mip_level = level;
         region.image_extent.width = (region.image_extent.width >> level).max(1);
         region.image_extent.height = (region.image_extent.height >> level).max(1);
+        debug_assert!(
+            conv::block_extent(image.desc().format).is_none_or(|(_, _, bytes)| offset % u64::from(bytes) == 0),
+            "a block-compressed level starts at a multiple of its block size"
+        );
         // SAFETY: the command buffer is recording; the caller moved the image to
         // TRANSFER_DST_OPTIMAL; the region is one whole level of it (validation checks that the
-        // buffer holds the level's texels from `offset`).
+        // buffer holds the level's texels, or blocks, from `offset`).
         unsafe {
             self.device.cmd_copy_buffer_to_image(
                 self.cmd,

@@ -65,6 +65,43 @@ pub(crate) fn format_aspect(format: vk::Format) -> vk::ImageAspectFlags {
     }
 }
 
+/// The texel block of a block-compressed format (`Some((4, 4, bytes per block))` for BC1 to
+/// BC5), `None` for a format stored texel by texel. A copy into a level of such a format moves
+/// whole blocks: the buffer holds `ceil(w / 4) × ceil(h / 4)` of them, even for the 2×2 and
+/// 1×1 levels at the end of a mip chain.
+pub(crate) fn block_extent(format: vk::Format) -> Option<(u32, u32, u32)> {
+    match format {
+        vk::Format::BC1_RGB_UNORM_BLOCK
+        | vk::Format::BC1_RGB_SRGB_BLOCK
+        | vk::Format::BC1_RGBA_UNORM_BLOCK
+        | vk::Format::BC1_RGBA_SRGB_BLOCK
+        | vk::Format::BC4_UNORM_BLOCK
+        | vk::Format::BC4_SNORM_BLOCK => Some((4, 4, 8)),
+        vk::Format::BC2_UNORM_BLOCK
+        | vk::Format::BC2_SRGB_BLOCK
+        | vk::Format::BC3_UNORM_BLOCK
+        | vk::Format::BC3_SRGB_BLOCK
+        | vk::Format::BC5_UNORM_BLOCK
+        | vk::Format::BC5_SNORM_BLOCK => Some((4, 4, 16)),
+        _ => None,
+    }
+}
+
+/// The component mapping of an image's views. BC4 textures hold grey masks, which an RGBA8
+/// upload stored as (g, g, g, 1): their views repeat r into g and b so that a shader reading
+/// any colour channel of a mask sees what it saw uncompressed (BC4 alone reads (r, 0, 0, 1)).
+pub(crate) fn view_components(format: vk::Format) -> vk::ComponentMapping {
+    match format {
+        vk::Format::BC4_UNORM_BLOCK | vk::Format::BC4_SNORM_BLOCK => vk::ComponentMapping {
+            r: vk::ComponentSwizzle::R,
+            g: vk::ComponentSwizzle::R,
+            b: vk::ComponentSwizzle::R,
+            a: vk::ComponentSwizzle::ONE,
+        },
+        _ => vk::ComponentMapping::default(),
+    }
+}
+
 /// Whether a read-back of this format is laid out as 4 bytes R, G, B, A per texel.
 pub(crate) fn is_rgba8(format: vk::Format) -> bool {
     matches!(format, vk::Format::R8G8B8A8_UNORM | vk::Format::R8G8B8A8_SRGB)
@@ -79,6 +116,19 @@ mod tests {
         let flags = map_shader_stages(ShaderStages::VERTEX | ShaderStages::FRAGMENT);
         assert_eq!(flags, vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT);
         assert_eq!(map_shader_stages(ShaderStages::COMPUTE), vk::ShaderStageFlags::COMPUTE);
+    }
+
+    #[test]
+    fn block_formats_move_whole_blocks_and_masks_read_grey() {
+        assert_eq!(block_extent(vk::Format::BC1_RGB_SRGB_BLOCK), Some((4, 4, 8)));
+        assert_eq!(block_extent(vk::Format::BC5_UNORM_BLOCK), Some((4, 4, 16)));
+        assert_eq!(block_extent(vk::Format::R8G8B8A8_SRGB), None);
+        let grey = view_components(vk::Format::BC4_UNORM_BLOCK);
+        assert_eq!(
+            (grey.g, grey.b, grey.a),
+            (vk::ComponentSwizzle::R, vk::ComponentSwizzle::R, vk::ComponentSwizzle::ONE)
+        );
+        assert_eq!(view_components(vk::Format::BC5_UNORM_BLOCK).b, vk::ComponentSwizzle::IDENTITY);
     }
 
     #[test]

@@ -18,6 +18,7 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use gpu_allocator::{AllocationSizes, AllocatorDebugSettings};
 
+use super::conv;
 use super::deferred::{self, FrameRing, Retired};
 use super::error::{vk_error, Result, RuntimeError};
 use super::instance::{Instance, ValidationLog, ValidationMessage};
@@ -60,6 +61,8 @@ pub(crate) struct DeviceShared {
     pub queue_family: u32,
     /// Valid bits of timestamps written on `queue`; 0 means no timestamp support.
     pub timestamp_valid_bits: u32,
+    /// Whether `textureCompressionBC` is enabled (it is wherever the device has it).
+    pub texture_compression_bc: bool,
     pub memory: MemoryAllocator,
     pub timeout: Duration,
     // vkQueueSubmit needs external synchronisation of the queue.
@@ -234,6 +237,27 @@ impl Device {
         self.shared.instance().validation_messages()
     }
 
+    /// Whether the `textureCompressionBC` feature is enabled: the device has it.
+    pub fn has_texture_compression_bc(&self) -> bool {
+        self.shared.texture_compression_bc
+    }
+
+    /// Whether textures of `format` can be created here, filled by buffer copies and sampled
+    /// with linear filtering across their mips (optimal tiling). A block-compressed format also
+    /// needs the `textureCompressionBC` feature, which device creation enables where it exists.
+    pub fn supports_texture_format(&self, format: vk::Format) -> bool {
+        if conv::block_extent(format).is_some() && !self.shared.texture_compression_bc {
+            return false;
+        }
+        let needed = vk::FormatFeatureFlags::SAMPLED_IMAGE
+            | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR
+            | vk::FormatFeatureFlags::TRANSFER_DST;
+        let instance = self.shared.instance().raw();
+        // SAFETY: the physical device belongs to this instance.
+        let properties = unsafe { instance.get_physical_device_format_properties(self.shared.physical.raw, format) };
+        properties.optimal_tiling_features.contains(needed)
+    }
+
     /// Device memory currently held, by category.
     pub fn memory_usage(&self) -> MemoryUsage {
         self.shared.memory.accounting.usage()
@@ -318,6 +342,8 @@ fn create_shared(instance: Instance, physical: PhysicalDevice, timeout: Duration
     let mut supported = vk::PhysicalDeviceFeatures2::default().push_next(&mut supported13);
     // SAFETY: as above; the instance is Vulkan 1.3.
     unsafe { raw_instance.get_physical_device_features2(physical.raw, &mut supported) };
+    // Optional: without it textures stay uncompressed (`scene_gpu::BlockSupport`).
+    let texture_compression_bc = supported.features.texture_compression_bc == vk::TRUE;
     for (present, feature) in
         [(supported13.dynamic_rendering, "dynamicRendering"), (supported13.synchronization2, "synchronization2")]
     {
@@ -329,7 +355,8 @@ fn create_shared(instance: Instance, physical: PhysicalDevice, timeout: Duration
     let priorities = [1.0];
     let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(queue_family).queue_priorities(&priorities)];
     let mut enabled13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
-    let mut enabled = vk::PhysicalDeviceFeatures2::default().push_next(&mut enabled13);
+    let core = vk::PhysicalDeviceFeatures::default().texture_compression_bc(texture_compression_bc);
+    let mut enabled = vk::PhysicalDeviceFeatures2::default().features(core).push_next(&mut enabled13);
     let create_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut enabled);
     // SAFETY: create_info references locals that outlive the call.
     let raw =
@@ -382,6 +409,7 @@ fn create_shared(instance: Instance, physical: PhysicalDevice, timeout: Duration
 
     Ok(DeviceShared {
         timestamp_valid_bits: family.timestamp_valid_bits,
+        texture_compression_bc,
         raw,
         physical,
         properties,

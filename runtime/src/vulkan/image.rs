@@ -291,6 +291,7 @@ fn create_raw_view(
         .image(image)
         .view_type(desc.view_type)
         .format(image_desc.format)
+        .components(conv::view_components(image_desc.format))
         .subresource_range(vk::ImageSubresourceRange {
             aspect_mask: image_desc.aspect(),
             base_mip_level: desc.base_mip,
