@@ -63,8 +63,9 @@ pub struct ShellOptions {
     pub min_up: f32,
 }
 
-/// The taxi's fins: its box-like body, cabin and sign have right-angled edges, and the rims of
-/// its wheels; the facets of the wheels' sides (26° apart) are not creases.
+/// The taxi's fins (its painted body, `toyshop.rs`): the 45° shoulders of the lower body, its
+/// ends, the roof's sides and the cabin's pillars are creases; the facets of the wheel arches
+/// (about 20° apart) and of the roof's rounded front are not.
 pub const TAXI_FINS: FinOptions = FinOptions { min_crease_degrees: 40.0, height: 0.12, min_up: -0.1 };
 
 /// Six shells from 3 mm to 33 mm above the taxi's roof, bonnet and boot: a raindrop's crown

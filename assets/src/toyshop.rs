@@ -10,7 +10,7 @@
 use std::io;
 use std::path::{Path, PathBuf};
 
-use crate::geometry::{Chart, Mesh, MeshBuilder, Vec3};
+use crate::geometry::{add, cross, lathe, loft, normalize, scale, sub, Chart, Mesh, MeshBuilder, Vec3};
 
 /// Every generated mesh, with its path relative to the `scenes/` folder.
 pub fn all_meshes() -> Vec<(String, Mesh)> {
@@ -51,8 +51,21 @@ pub fn toyshop_meshes() -> Vec<Mesh> {
         shop_glass(),
         telephone_pole(),
         taxi(),
+        taxi_windows(),
+        taxi_wheels(),
+        taxi_trim(),
+        taxi_sign(),
         taxi_lights("taxi_headlights", 1.0),
         taxi_lights("taxi_taillights", -1.0),
+        traffic_light(),
+        traffic_lens("traffic_red", TRAFFIC_LENS_HEIGHTS[0]),
+        traffic_lens("traffic_amber", TRAFFIC_LENS_HEIGHTS[1]),
+        traffic_lens("traffic_green", TRAFFIC_LENS_HEIGHTS[2]),
+        mailbox(),
+        hydrant(),
+        street_sign(),
+        sign_post(),
+        sign_plate(),
     ]
 }
 
@@ -109,11 +122,13 @@ fn facade(name: &str, side: f32, xr: (f32, f32), yr: (f32, f32), depth: f32) -> 
     let (y0, y1) = (CURB_HEIGHT, 9.0);
     let z = 7.0 * side;
     let zb = z + depth * side;
-    // A wall rectangle in the plane at `zp` between x a..b and y c..d, facing −side·z.
+    // A wall rectangle in the plane at `zp` between x a..b and y c..d, facing −side·z; u runs
+    // along the wall (left to right seen from the street) and v up it, on both sides, so the
+    // detail textures' courses and streaks lie the same way on every wall.
     let wall = |a: f32, b: f32, c: f32, d: f32, zp: f32| {
         let cells = |l: f32| ((l / 2.0).ceil() as u32).max(1);
         if side > 0.0 {
-            Chart::quad([a, c, zp], [0.0, d - c, 0.0], [b - a, 0.0, 0.0], cells(d - c), cells(b - a))
+            Chart::quad([b, c, zp], [a - b, 0.0, 0.0], [0.0, d - c, 0.0], cells(b - a), cells(d - c))
         } else {
             Chart::quad([a, c, zp], [b - a, 0.0, 0.0], [0.0, d - c, 0.0], cells(b - a), cells(d - c))
         }
@@ -155,31 +170,30 @@ fn toys() -> Mesh {
     b.add_all(Chart::cuboid([-2.4, 0.62, 7.1], [-1.9, 1.12, 7.4]));
     b.add_all(Chart::cuboid([-1.7, 0.62, 7.15], [-1.35, 0.97, 7.45]));
     b.add_all(Chart::cuboid([-1.62, 0.97, 7.2], [-1.42, 1.17, 7.4]));
-    b.add(Chart::cylinder_side([0.6, 0.62, 7.25], [0.0, 1.0, 0.0], 0.22, 0.3, 16));
-    b.add(Chart::disc([0.6, 0.92, 7.25], [0.0, 1.0, 0.0], 0.22, 16));
-    b.add(Chart::cylinder_side([1.8, 0.62, 7.3], [0.0, 1.0, 0.0], 0.12, 0.7, 12));
-    b.add(Chart::disc([1.8, 1.32, 7.3], [0.0, 1.0, 0.0], 0.12, 12));
+    b.add_all(closed_cylinder([0.6, 0.62, 7.25], 0.22, 0.3, 16));
+    b.add_all(closed_cylinder([1.8, 0.62, 7.3], 0.12, 0.7, 12));
     b.finish("toys")
 }
 
-/// A street lamp at the origin: pole, an arm reaching +x and a head under its end.
+/// A street lamp at the origin: pole, an arm reaching +x and a conical shade under its end,
+/// over the bulb. The shade's underside is at 3.95 m, the bulb's top, above the point where
+/// the scene puts the lamp's light (3.90 m), so it hides none of the light below it.
 fn street_lamp() -> Mesh {
     let mut b = MeshBuilder::default();
-    b.add(Chart::cylinder_side([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 0.07, 4.3, 10));
-    b.add(Chart::disc([0.0, 4.3, 0.0], [0.0, 1.0, 0.0], 0.07, 10));
+    b.add_all(closed_cylinder([0.0, 0.0, 0.0], 0.07, 4.3, 10));
     b.add_all(Chart::cuboid([0.0, 4.15, -0.04], [0.9, 4.23, 0.04]));
-    b.add_all(Chart::cuboid([0.65, 3.95, -0.18], [1.05, 4.15, 0.18]));
+    let shade = [[0.0, 0.0], [0.26, 0.0], [0.28, 0.02], [0.1, 0.2], [0.04, 0.22], [0.0, 0.22]];
+    b.add_all(lathe([0.85, 3.95, 0.0], UP, &shade, 16));
     b.finish("street_lamp")
 }
 
-/// The glass bowl under a street lamp's head (placed like the lamp): a short cylinder and the
-/// disc closing it from below, around the point where the scene puts the lamp's light
-/// (0.85, 3.90, 0) so the glow comes from where the light does. Drawn with an emissive material
+/// The glass bowl under a street lamp's shade (placed like the lamp): a short closed cylinder
+/// around the point where the scene puts the lamp's light (0.85, 3.90, 0) so the glow comes
+/// from where the light does. Drawn with an emissive material
 /// that casts no shadow, so it does not hide its own light from the baker or the shadow map.
 fn lamp_bulb() -> Mesh {
     let mut b = MeshBuilder::default();
-    b.add(Chart::cylinder_side([0.85, 3.83, 0.0], [0.0, 1.0, 0.0], 0.14, 0.12, 12));
-    b.add(Chart::disc([0.85, 3.83, 0.0], [0.0, -1.0, 0.0], 0.14, 12));
+    b.add_all(closed_cylinder([0.85, 3.83, 0.0], 0.14, 0.12, 12));
     b.finish("lamp_bulb")
 }
 
@@ -222,12 +236,229 @@ fn pane(name: &str, top_left: Vec3, right: Vec3, down: Vec3) -> Mesh {
     }
 }
 
-/// The taxi's head lights (`side` +1, on its front at x = 2.2) or tail lights (`side` −1, on
-/// its back at x = −2.2): two thin boxes standing 1 cm out of the body, placed like the taxi.
-fn taxi_lights(name: &str, side: f32) -> Mesh {
+/// A wooden telephone pole with a cross-arm.
+fn telephone_pole() -> Mesh {
     let mut b = MeshBuilder::default();
-    let (x0, x1) = if side > 0.0 { (2.19, 2.21) } else { (-2.21, -2.19) };
-    let (y0, y1, z0, z1) = if side > 0.0 { (0.62, 0.78, 0.45, 0.75) } else { (0.66, 0.84, 0.5, 0.78) };
+    b.add_all(closed_cylinder([0.0, 0.0, 0.0], 0.14, 8.0, 12));
+    b.add_all(Chart::cuboid([-0.08, 7.3, -0.9], [0.08, 7.45, 0.9]));
+    b.finish("telephone_pole")
+}
+
+// The taxi, at the origin facing +x with its wheels on the ground (y = 0): a sedan of 4.84 m by
+// 1.8 m, 1.48 m to its roof. Its parts are separate meshes so the scene gives each its
+// material: the painted body (also the source of its rain halo fins and splatter shells), the
+// windows, the wheels, the dark trim, the lit roof sign and the head and tail lights.
+
+/// The taxi's wheels: tyre radius, metres; the wheels stand on y = 0.
+pub const TAXI_WHEEL_RADIUS: f32 = 0.33;
+/// The height of the taxi's roof, metres (its lit sign stands on it).
+pub const TAXI_ROOF: f32 = 1.48;
+/// The x of the taxi's rear and front axles, metres (a 2.85 m wheelbase).
+pub const TAXI_AXLES: [f32; 2] = [-1.4, 1.45];
+/// The height of the taxi's beltline, where the lower body ends and the windows begin.
+pub const TAXI_BELTLINE: f32 = 0.96;
+/// Half the taxi's width, metres.
+const TAXI_HALF_WIDTH: f32 = 0.9;
+/// The body's front (and, negated, its back) face, where the lights sit.
+pub const TAXI_FRONT: f32 = 2.42;
+/// Radius of the wheel arches around the axles.
+const ARCH_RADIUS: f32 = 0.41;
+/// The 45° shoulder between the lower body's sides and its top, metres.
+const SHOULDER: f32 = 0.07;
+
+/// `y` at `x` on the polyline through `keys` (sorted by x), held at its ends.
+fn profile_at(keys: &[[f32; 2]], x: f32) -> f32 {
+    let i = keys.iter().position(|k| k[0] >= x).unwrap_or(keys.len() - 1).max(1);
+    let ([x0, y0], [x1, y1]) = (keys[i - 1], keys[i]);
+    let t = ((x - x0) / (x1 - x0)).clamp(0.0, 1.0);
+    y0 + (y1 - y0) * t
+}
+
+/// The lower body's side view and plan: its top (bonnet, the flat under the cabin, the boot),
+/// its underside (the sills, lifted at the bumpers) and its half-width (rounded in at the ends).
+const BODY_TOP: [[f32; 2]; 8] = [
+    [-2.42, 0.84],
+    [-2.38, 0.89],
+    [-2.3, 0.92],
+    [-1.35, TAXI_BELTLINE],
+    [1.05, TAXI_BELTLINE],
+    [2.28, 0.85],
+    [2.37, 0.81],
+    [2.42, 0.74],
+];
+const BODY_BOTTOM: [[f32; 2]; 4] = [[-2.42, 0.32], [-2.25, 0.22], [2.25, 0.22], [2.42, 0.32]];
+const BODY_HALF_WIDTH: [[f32; 2]; 8] = [
+    [-2.42, 0.83],
+    [-2.38, 0.87],
+    [-2.3, 0.895],
+    [-2.0, TAXI_HALF_WIDTH],
+    [2.0, TAXI_HALF_WIDTH],
+    [2.3, 0.895],
+    [2.37, 0.87],
+    [2.42, 0.83],
+];
+
+/// The greenhouse's rings from the beltline up: (height, rear x, front x, half-width, corner
+/// cut). The windshield and rear window slope between the first two; the third rounds the
+/// roof's edge.
+const CABIN_RINGS: [[f32; 5]; 3] =
+    [[TAXI_BELTLINE - 0.01, -1.3, 1.0, 0.8, 0.1], [1.43, -0.78, 0.3, 0.67, 0.08], [TAXI_ROOF, -0.7, 0.22, 0.62, 0.07]];
+
+/// One ring of the greenhouse, counter-clockwise seen from above: front, right side (−z), back,
+/// left side, with the corners cut at 45°.
+fn cabin_ring([y, x0, x1, hw, d]: [f32; 5]) -> Vec<Vec3> {
+    vec![
+        [x1, y, hw - d],
+        [x1, y, -(hw - d)],
+        [x1 - d, y, -hw],
+        [x0 + d, y, -hw],
+        [x0, y, -(hw - d)],
+        [x0, y, hw - d],
+        [x0 + d, y, hw],
+        [x1 - d, y, hw],
+    ]
+}
+
+/// The taxi's painted body: the lower body lofted along its length through sections that
+/// follow the side view (wheel arches cut into the sills), with a 45° shoulder, and the cabin
+/// above it, narrowing from the beltline to the roof (tumblehome), lofted upwards.
+fn taxi() -> Mesh {
+    // The arches meet the sills this far below the axles' height (as an angle round them).
+    let arch_lift = ((TAXI_WHEEL_RADIUS - BODY_BOTTOM[1][1]) / ARCH_RADIUS).asin();
+    let mut stations: Vec<f32> = BODY_TOP.iter().chain(&BODY_BOTTOM).chain(&BODY_HALF_WIDTH).map(|k| k[0]).collect();
+    for axle in TAXI_AXLES {
+        for i in 0..=10 {
+            let angle = std::f32::consts::PI + arch_lift - (std::f32::consts::PI + 2.0 * arch_lift) * i as f32 / 10.0;
+            stations.push(axle + ARCH_RADIUS * angle.cos());
+        }
+    }
+    stations.sort_by(f32::total_cmp);
+    stations.dedup_by(|a, b| (*a - *b).abs() < 0.01);
+    let bottom = |x: f32| {
+        let sill = profile_at(&BODY_BOTTOM, x);
+        TAXI_AXLES.iter().fold(sill, |y, &axle| {
+            let dx = x - axle;
+            if dx.abs() < ARCH_RADIUS {
+                y.max(TAXI_WHEEL_RADIUS + (ARCH_RADIUS * ARCH_RADIUS - dx * dx).sqrt())
+            } else {
+                y
+            }
+        })
+    };
+    // Counter-clockwise seen from the front: the underside from left (+z) to right, up the
+    // right side, over the shoulders and the top, down the left side.
+    let rings: Vec<Vec<Vec3>> = stations
+        .iter()
+        .map(|&x| {
+            let (yb, yt, w) = (bottom(x), profile_at(&BODY_TOP, x), profile_at(&BODY_HALF_WIDTH, x));
+            let c = SHOULDER;
+            vec![[x, yb, w], [x, yb, -w], [x, yt - c, -w], [x, yt, c - w], [x, yt, w - c], [x, yt - c, w]]
+        })
+        .collect();
+    let mut b = MeshBuilder::default();
+    b.add_all(loft(&rings));
+    b.add_all(loft(&CABIN_RINGS.map(cabin_ring)));
+    b.finish("taxi")
+}
+
+/// The taxi's windows: the windshield, the rear window and two side windows each side with a
+/// pillar between them, flat panes 8 mm out from the cabin's faces between the beltline and
+/// the roof's edge, inset from the corners (the pillars are the body's paint).
+fn taxi_windows() -> Mesh {
+    let (low, high) = (cabin_ring(CABIN_RINGS[0]), cabin_ring(CABIN_RINGS[1]));
+    // (cabin face from corner k to k + 1, its span along the face, its span upwards).
+    let panes: [(usize, [f32; 2], [f32; 2]); 6] = [
+        (0, [0.03, 0.97], [0.1, 0.93]),
+        (4, [0.05, 0.95], [0.12, 0.9]),
+        (2, [0.05, 0.47], [0.12, 0.9]),
+        (2, [0.53, 0.93], [0.12, 0.9]),
+        (6, [0.07, 0.47], [0.12, 0.9]),
+        (6, [0.53, 0.95], [0.12, 0.9]),
+    ];
+    let mut b = MeshBuilder::default();
+    for (k, [s0, s1], [t0, t1]) in panes {
+        let (a, bb) = (low[k], low[(k + 1) % 8]);
+        let (d, c) = (high[k], high[(k + 1) % 8]);
+        let n = normalize(cross(sub(c, a), sub(d, bb)));
+        let at = |s: f32, t: f32| {
+            let lower = add(a, scale(sub(bb, a), s));
+            let upper = add(d, scale(sub(c, d), s));
+            add(add(lower, scale(sub(upper, lower), t)), scale(n, 0.008))
+        };
+        b.add(Chart::polygon(&[at(s0, t0), at(s1, t0), at(s1, t1), at(s0, t1)]));
+    }
+    b.finish("taxi_windows")
+}
+
+/// The four wheels, each turned about its axle from a profile: the inner face, the tread
+/// rounded into the sidewalls, and a hub set 1.5 cm into the outer face.
+fn taxi_wheels() -> Mesh {
+    let r = TAXI_WHEEL_RADIUS;
+    let width = 0.22;
+    let profile = [
+        [0.0, 0.0],
+        [r - 0.05, 0.0],
+        [r, 0.04],
+        [r, width - 0.04],
+        [r - 0.04, width],
+        [0.21, width],
+        [0.21, width - 0.015],
+        [0.0, width - 0.015],
+    ];
+    let mut b = MeshBuilder::default();
+    for axle in TAXI_AXLES {
+        for side in [1.0f32, -1.0] {
+            let inner = [axle, r, side * (TAXI_HALF_WIDTH - 0.02 - width)];
+            b.add_all(lathe(inner, [0.0, 0.0, side], &profile, 16));
+        }
+    }
+    b.finish("taxi_wheels")
+}
+
+/// The dark trim: the bumpers, wrapped round the body's ends, the grille between the head
+/// lights and the door mirrors.
+fn taxi_trim() -> Mesh {
+    let mut b = MeshBuilder::default();
+    for end in [1.0f32, -1.0] {
+        // A rounded bar across the car, counter-clockwise seen from +z; its ends turn back.
+        let bar = |z: f32, back: f32| {
+            let (x0, x1) = (TAXI_FRONT - 0.06, TAXI_FRONT + 0.08 - back);
+            let (y0, y1, c) = (0.24, 0.44, 0.04);
+            let ring = [[x0, y0], [x1 - c, y0], [x1, y0 + c], [x1, y1 - c], [x1 - c, y1], [x0, y1]];
+            // Mirrored to the back, the ring keeps its winding by running backwards.
+            let mut ring: Vec<Vec3> = ring.iter().map(|&[x, y]| [end * x, y, z]).collect();
+            if end < 0.0 {
+                ring.reverse();
+            }
+            ring
+        };
+        let w = TAXI_HALF_WIDTH - 0.02;
+        b.add_all(loft(&[bar(-w, 0.05), bar(0.05 - w, 0.0), bar(w - 0.05, 0.0), bar(w, 0.05)]));
+    }
+    b.add_all(Chart::cuboid([TAXI_FRONT - 0.01, 0.48, -0.42], [TAXI_FRONT + 0.012, 0.64, 0.42]));
+    for side in [1.0f32, -1.0] {
+        let (z0, z1) = if side > 0.0 { (0.78, 0.98) } else { (-0.98, -0.78) };
+        b.add_all(Chart::cuboid([0.78, 1.0, z0], [0.9, 1.12, z1]));
+    }
+    b.finish("taxi_trim")
+}
+
+/// The lit sign on the middle of the roof, across the car, sunk 1 cm into it.
+fn taxi_sign() -> Mesh {
+    let [y, x0, x1, ..] = CABIN_RINGS[2];
+    let mid = (x0 + x1) * 0.5;
+    let mut b = MeshBuilder::default();
+    b.add_all(Chart::cuboid([mid - 0.12, y - 0.01, -0.3], [mid + 0.12, y + 0.16, 0.3]));
+    b.finish("taxi_sign")
+}
+
+/// The taxi's head lights (`side` +1) or tail lights (`side` −1): two thin boxes standing
+/// 1.5 cm out of the body's front or back face, placed like the taxi.
+fn taxi_lights(name: &str, side: f32) -> Mesh {
+    let (y0, y1, z0, z1) = if side > 0.0 { (0.5, 0.62, 0.5, 0.76) } else { (0.56, 0.72, 0.54, 0.78) };
+    let (x0, x1) = (TAXI_FRONT - 0.005, TAXI_FRONT + 0.015);
+    let (x0, x1) = if side > 0.0 { (x0, x1) } else { (-x1, -x0) };
+    let mut b = MeshBuilder::default();
     for flip in [1.0f32, -1.0] {
         let (za, zb) = if flip > 0.0 { (z0, z1) } else { (-z1, -z0) };
         b.add_all(Chart::cuboid([x0, y0, za], [x1, y1, zb]));
@@ -235,29 +466,113 @@ fn taxi_lights(name: &str, side: f32) -> Mesh {
     b.finish(name)
 }
 
-/// A wooden telephone pole with a cross-arm.
-fn telephone_pole() -> Mesh {
-    let mut b = MeshBuilder::default();
-    b.add(Chart::cylinder_side([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], 0.14, 8.0, 12));
-    b.add(Chart::disc([0.0, 8.0, 0.0], [0.0, 1.0, 0.0], 0.14, 12));
-    b.add_all(Chart::cuboid([-0.08, 7.3, -0.9], [0.08, 7.45, 0.9]));
-    b.finish("telephone_pole")
-}
+// The street furniture, each at the origin standing on y = 0 (the scene puts it on the
+// sidewalk): a traffic light whose lenses face −x (the street's traffic coming from the west,
+// and the camera), a mailbox, a fire hydrant and signs on poles.
 
-/// A taxi at the origin, facing +x: body, cabin and four wheels.
-fn taxi() -> Mesh {
+/// Heights of the traffic light's red, amber and green lenses' centres, metres.
+pub const TRAFFIC_LENS_HEIGHTS: [f32; 3] = [3.26, 2.92, 2.58];
+/// The traffic light's housing front face (x), where the lenses sit.
+const TRAFFIC_FACE: f32 = -0.14;
+
+/// The traffic light: a pole on a flared foot, the housing of three lenses with a visor over
+/// each, and the backboard behind it.
+fn traffic_light() -> Mesh {
+    let pole = [[0.0, 0.0], [0.13, 0.0], [0.13, 0.05], [0.08, 0.16], [0.065, 0.2], [0.065, 2.45], [0.0, 2.45]];
     let mut b = MeshBuilder::default();
-    b.add_all(Chart::cuboid([-2.2, 0.3, -0.85], [2.2, 1.0, 0.85]));
-    b.add_all(Chart::cuboid([-1.1, 1.0, -0.75], [0.9, 1.5, 0.75]));
-    b.add_all(Chart::cuboid([-0.2, 1.5, -0.2], [0.2, 1.62, 0.2]));
-    for x in [-1.35f32, 1.35] {
-        for z in [-0.85f32, 0.85] {
-            let (base, axis) = if z > 0.0 { ([x, 0.33, z], [0.0, 0.0, 1.0]) } else { ([x, 0.33, z], [0.0, 0.0, -1.0]) };
-            b.add(Chart::cylinder_side(base, axis, 0.33, 0.2, 14));
-            b.add(Chart::disc([base[0], base[1], base[2] + 0.2 * axis[2]], axis, 0.33, 14));
+    b.add_all(lathe([0.0; 3], UP, &pole, 12));
+    b.add_all(Chart::cuboid([TRAFFIC_FACE, 2.4, -0.17], [0.14, 3.44, 0.17]));
+    b.add_all(Chart::cuboid([0.14, 2.3, -0.27], [0.16, 3.54, 0.27]));
+    for y in TRAFFIC_LENS_HEIGHTS {
+        b.add_all(Chart::cuboid([TRAFFIC_FACE - 0.22, y + 0.13, -0.15], [TRAFFIC_FACE, y + 0.15, 0.15]));
+        for z in [-0.15f32, 0.13] {
+            b.add_all(Chart::cuboid([TRAFFIC_FACE - 0.16, y - 0.02, z], [TRAFFIC_FACE, y + 0.13, z + 0.02]));
         }
     }
-    b.finish("taxi")
+    b.finish("traffic_light")
+}
+
+/// One lens of the traffic light, 2 mm proud of its housing: a shallow dome 24 cm across,
+/// facing −x, its own mesh so the scene lights each on its own.
+fn traffic_lens(name: &str, height: f32) -> Mesh {
+    let dome = [[0.0, 0.0], [0.12, 0.0], [0.12, 0.01], [0.08, 0.025], [0.0, 0.03]];
+    let mut b = MeshBuilder::default();
+    b.add_all(lathe([TRAFFIC_FACE - 0.002, height, 0.0], [-1.0, 0.0, 0.0], &dome, 16));
+    b.finish(name)
+}
+
+/// A street-corner mailbox: a box with a rounded top on four short legs, its slot's lip on
+/// the face towards the street (−z).
+fn mailbox() -> Mesh {
+    let (half, depth, shoulder, foot) = (0.25, 0.24, 0.95, 0.14);
+    // Counter-clockwise seen from +x: under the box, up its street face, over the top, down.
+    let mut ring = vec![[foot, depth], [foot, -depth]];
+    for i in 0..=8 {
+        let a = std::f32::consts::PI * i as f32 / 8.0;
+        ring.push([shoulder + depth * a.sin(), -depth * a.cos()]);
+    }
+    let section = |x: f32| ring.iter().map(|&[y, z]| [x, y, z]).collect::<Vec<Vec3>>();
+    let mut b = MeshBuilder::default();
+    b.add_all(loft(&[section(-half), section(half)]));
+    for x in [-half + 0.02, half - 0.07] {
+        for z in [-depth + 0.02, depth - 0.07] {
+            b.add_all(Chart::cuboid([x, 0.0, z], [x + 0.05, foot + 0.01, z + 0.05]));
+        }
+    }
+    b.add_all(Chart::cuboid([-0.13, 0.86, -depth - 0.025], [0.13, 0.9, -depth + 0.005]));
+    b.finish("mailbox")
+}
+
+/// A fire hydrant: the barrel on its flange, the bonnet and its nut, a side outlet each way
+/// along the street and the pumper outlet towards it (−z).
+fn hydrant() -> Mesh {
+    let barrel = [
+        [0.0, 0.0],
+        [0.17, 0.0],
+        [0.17, 0.05],
+        [0.12, 0.08],
+        [0.11, 0.12],
+        [0.11, 0.52],
+        [0.145, 0.54],
+        [0.145, 0.575],
+        [0.12, 0.595],
+        [0.105, 0.64],
+        [0.075, 0.68],
+        [0.035, 0.7],
+        [0.035, 0.745],
+        [0.0, 0.745],
+    ];
+    let outlet = |r: f32| [[0.0, 0.0], [r, 0.0], [r, 0.09], [r + 0.01, 0.095], [r + 0.01, 0.12], [0.0, 0.12]];
+    let mut b = MeshBuilder::default();
+    b.add_all(lathe([0.0; 3], UP, &barrel, 16));
+    for (dir, r) in [([1.0, 0.0, 0.0], 0.045), ([-1.0, 0.0, 0.0], 0.045), ([0.0, 0.0, -1.0], 0.065)] {
+        b.add_all(lathe(scale(dir, 0.08), dir, &outlet(r), 12).into_iter().map(|c| c.lifted(0.4)));
+    }
+    b.finish("hydrant")
+}
+
+/// A street-name sign: a pole with two blades at its top, one along the street, one across.
+fn street_sign() -> Mesh {
+    let mut b = MeshBuilder::default();
+    b.add_all(closed_cylinder([0.0; 3], 0.035, 3.1, 8));
+    b.add_all(Chart::cuboid([-0.45, 2.7, -0.012], [0.45, 2.9, 0.012]));
+    b.add_all(Chart::cuboid([-0.012, 2.92, -0.45], [0.012, 3.12, 0.45]));
+    b.finish("street_sign")
+}
+
+/// The post of a parking sign, with the bracket that holds the plate ([`sign_plate`]).
+fn sign_post() -> Mesh {
+    let mut b = MeshBuilder::default();
+    b.add_all(closed_cylinder([0.0; 3], 0.03, 2.55, 8));
+    b.add_all(Chart::cuboid([-0.035, 2.1, -0.02], [0.0, 2.14, 0.02]));
+    b.finish("sign_post")
+}
+
+/// The plate of the parking sign, 45 cm by 60 cm, facing −x on its post's bracket.
+fn sign_plate() -> Mesh {
+    let mut b = MeshBuilder::default();
+    b.add_all(Chart::cuboid([-0.055, 1.85, -0.225], [-0.035, 2.45, 0.225]));
+    b.finish("sign_plate")
 }
 
 /// A 6 m square floor at y = 0 centred on the origin.
@@ -274,7 +589,26 @@ pub fn test_box() -> Mesh {
     b.finish("box")
 }
 
+/// A vertical cylinder standing on `base`, closed at both ends.
+fn closed_cylinder(base: Vec3, radius: f32, height: f32, segments: u32) -> Vec<Chart> {
+    vec![
+        Chart::cylinder_side(base, UP, radius, height, segments),
+        Chart::disc(add(base, [0.0, height, 0.0]), UP, radius, segments),
+        Chart::disc(base, [0.0, -1.0, 0.0], radius, segments),
+    ]
+}
+
+const UP: Vec3 = [0.0, 1.0, 0.0];
+
 impl Chart {
+    /// The same chart `dy` metres higher.
+    fn lifted(mut self, dy: f32) -> Chart {
+        for p in &mut self.positions {
+            p[1] += dy;
+        }
+        self
+    }
+
     /// The same chart facing the other way (winding and normals reversed).
     fn flipped_if(mut self, flip: bool) -> Chart {
         if flip {

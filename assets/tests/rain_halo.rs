@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 use downpour_assets::geometry::{cross, dot, length, normalize, scale, sub, Mesh};
 use downpour_assets::rain_halo::{self, BOX_FINS, TAXI_SHELLS};
-use downpour_assets::toyshop;
+use downpour_assets::toyshop::{self, TAXI_ROOF};
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -90,8 +90,8 @@ fn the_taxis_fins_follow_its_creases_and_none_faces_the_ground() {
         assert!(side == 0.0 || side == 1.0);
         assert!(crease >= 40f32.to_radians() - 1e-4 && crease < std::f32::consts::PI, "crease {crease}");
     }
-    // The roof's edges are there: fins at the cabin's top, 1.5 m up.
-    assert!(fins.positions.iter().any(|p| (p[1] - 1.5).abs() < 1e-5 && (p[2].abs() - 0.75).abs() < 1e-5));
+    // The roof's edges are there: fins along the sides of the cabin's top.
+    assert!(fins.positions.iter().any(|p| (p[1] - TAXI_ROOF).abs() < 1e-5 && p[2].abs() > 0.5));
 }
 
 #[test]
@@ -119,5 +119,5 @@ fn shells_stack_over_the_upward_faces_only() {
     }
     let top = taxi.positions.iter().map(|p| p[1]).fold(f32::MIN, f32::max);
     let highest = TAXI_SHELLS.first + (TAXI_SHELLS.count - 1) as f32 * TAXI_SHELLS.spacing;
-    assert!((top - (1.62 + highest)).abs() < 1e-5, "the highest shell is over the roof sign: {top}");
+    assert!((top - (TAXI_ROOF + highest)).abs() < 1e-5, "the highest shell is over the roof: {top}");
 }
