@@ -2,7 +2,9 @@
 //
 // inputs:  encoded texels (vec4, UNORM 0..1 as sampled), a range, spline control points.
 // outputs: rgbs_decode, rgbs_encode, rgbm_decode, rgbm_encode, tonemap_spline_curve,
-//          tonemap_spline_luminance (colour preserved), tonemap_spline_rgb (per channel).
+//          tonemap_spline_luminance (colour preserved), tonemap_spline_rgb (per channel),
+//          dither_srgb8 (a display value dithered for an 8-bit sRGB target),
+//          rgbs_decode_bilinear (an RGBS texture's four nearest texels decoded, then filtered).
 // units:   decoded colours are linear HDR radiance in lightmap units (1.0 = the brightest
 //          value a plain UNORM texel holds); tone-mapped colours are linear display 0..1.
 // range:   RGBS: 10-10-10-2 texels, alpha = 2-bit shared scale, decoded range [0, range] with
@@ -25,6 +27,25 @@ float rgbs_scale(float a, float range) {
 
 vec3 rgbs_decode(vec4 texel, float range) {
     return saturate(dp_sanitize(texel.rgb)) * rgbs_scale(dp_sanitize(texel.a), range);
+}
+
+// An RGBS texture at `uv`, filtered: the four texels around it decoded first, then blended
+// bilinearly, with clamp-to-edge addressing. Filtering the stored texels instead blends their
+// scales with their colours, which decodes wrongly wherever neighbours have different scales
+// (the accuracy report's lightmap-filtering rows); this costs four fetches instead of one.
+vec3 rgbs_decode_bilinear(sampler2D t, vec2 uv, float range) {
+    ivec2 size = max(textureSize(t, 0), ivec2(1));
+    vec2 p = clamp(vec2(dp_sanitize(uv.x), dp_sanitize(uv.y)), vec2(-1.0), vec2(2.0)) * vec2(size) - 0.5;
+    vec2 base = floor(p);
+    vec2 w = p - base;
+    ivec2 hi = size - 1;
+    ivec2 a = clamp(ivec2(base), ivec2(0), hi);
+    ivec2 b = clamp(ivec2(base) + 1, ivec2(0), hi);
+    vec3 c00 = rgbs_decode(texelFetch(t, ivec2(a.x, a.y), 0), range);
+    vec3 c10 = rgbs_decode(texelFetch(t, ivec2(b.x, a.y), 0), range);
+    vec3 c01 = rgbs_decode(texelFetch(t, ivec2(a.x, b.y), 0), range);
+    vec3 c11 = rgbs_decode(texelFetch(t, ivec2(b.x, b.y), 0), range);
+    return mix(mix(c00, c10, w.x), mix(c01, c11, w.x), w.y);
 }
 
 // The texel that decodes closest to `c`: the smallest scale step that holds the brightest
@@ -95,6 +116,24 @@ vec3 tonemap_spline_luminance(vec3 hdr, vec4 px, vec4 py) {
 
 // The curve applied to each channel on its own: bright saturated lights desaturate towards
 // white as they reach the shoulder, as film does.
+// sRGB's transfer function and its inverse, on display values in [0, 1].
+vec3 srgb_encode(vec3 c) {
+    c = saturate(c);
+    return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c));
+}
+
+vec3 srgb_decode(vec3 e) {
+    e = saturate(e);
+    return mix(e / 12.92, pow((e + 0.055) / 1.055, vec3(2.4)), step(vec3(0.04045), e));
+}
+
+// A linear display value dithered for an 8-bit sRGB target: `noise` (triangular, in (-1, 1))
+// of one step of the *stored* 8-bit code, so that the mean over frames is the value itself at
+// every brightness. (One linear 8-bit step added before the sRGB store is 13 codes near black.)
+vec3 dither_srgb8(vec3 display, float noise) {
+    return srgb_decode(srgb_encode(display) + vec3(noise / 255.0));
+}
+
 vec3 tonemap_spline_rgb(vec3 hdr, vec4 px, vec4 py) {
     vec3 c = min(dp_sanitize(hdr), vec3(HDR_MAX));
     return saturate(vec3(

@@ -34,7 +34,7 @@ struct Lighting {
 // The baked light of the scene (final gather plus ambient occlusion, section 3.3.2), the
 // ambient fill, and the lightning flash added to it before tone mapping (section 3.3.4).
 vec3 lightmap_radiance(vec2 uv1) {
-    vec3 baked = rgbs_decode(texture(lightmap, uv1), frame.ambient.w);
+    vec3 baked = rgbs_decode_bilinear(lightmap, uv1, frame.ambient.w);
     vec3 ambient = max(frame.ambient.rgb, vec3(0.0));
     return dp_sanitize(baked + ambient + LIGHTNING_COLOR * lightning_intensity(uv1));
 }

@@ -473,22 +473,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
             validate,
             keep_unused,
             memory_budget,
-        } => {
-            render_cmd::render(render_cmd::RenderArgs {
-                scene,
-                pack,
-                materials: library.materials,
-                includes: library.includes,
-                frames,
-                shots: shot,
-                size,
-                out,
-                device,
-                validate,
-                keep_unused,
-                memory_budget,
-            })
-        }
+        } => render_cmd::render(render_cmd::RenderArgs {
+            scene,
+            pack,
+            materials: library.materials,
+            includes: library.includes,
+            frames,
+            shots: shot,
+            size,
+            out,
+            device,
+            validate,
+            keep_unused,
+            memory_budget,
+        }),
         Command::Report { what, library, out, device } => report(&what, &library, &out, device),
         Command::Devices { validate } => render_cmd::devices(validate),
         Command::Snapshot { library, out, flatten, whole_modules, scene } => {

@@ -292,7 +292,7 @@ fn render_shots(
                 r.validation.join("\n")
             )));
         }
-        rows.push((shot, r.width, r.height, r.device.clone(), r.gpu_ms_total()));
+        rows.push((shot, r.width, r.height, r.device.clone()));
     }
     if index {
         let out = args_out(options);
@@ -304,13 +304,14 @@ fn render_shots(
             crate::display(&scene.root),
             crate::display(&out)
         );
-        for (shot, w, h, device, gpu) in rows {
+        // No timings: the index is the same file on every run of the same device.
+        for (shot, w, h, device) in rows {
             md.push_str(&format!("\n## {}\n\n{}\n\n", shot.name, shot.caption));
             if out.join("before").join(format!("{}.png", shot.name)).is_file() {
                 md.push_str(&format!("![{0}, before](before/{0}.png)\n", shot.name));
             }
             md.push_str(&format!(
-                "![{0}]({0}.png)\n\n*Frame {1} (t = {2} s), {w}×{h}, {device}: {gpu:.1} ms of GPU time.*\n",
+                "![{0}]({0}.png)\n\n*Frame {1} (t = {2} s), {w}×{h}, {device}.*\n",
                 shot.name,
                 scene.shot_frame(shot),
                 shot.time

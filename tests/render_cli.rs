@@ -411,15 +411,15 @@ fn the_memory_budget_refuses_an_allocation_past_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let out_arg = out.to_string_lossy().into_owned();
-    // The corner at a small size holds 18 MiB: its targets and buffers (11.1 MiB) fit in 12 MiB,
-    // its lightmaps and meshes do not.
+    // The corner at a small size holds 21 MiB: its targets and buffers (15.6 MiB, the frame's
+    // check counting 12.2 MiB of targets) fit in 16 MiB, its textures, lightmaps and meshes do not.
     let output = render(
-        &["scenes/toyshop", "--size", "64x36", "--frames", "1", "--memory-budget", "12", "--out", &out_arg],
+        &["scenes/toyshop", "--size", "64x36", "--frames", "1", "--memory-budget", "16", "--out", &out_arg],
         &[],
     );
     let stderr = stderr_of(&output);
     assert_eq!(output.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("which would take the render past its budget of 12582912 bytes (12.0 MiB)"), "{stderr}");
+    assert!(stderr.contains("which would take the render past its budget of 16777216 bytes (16.0 MiB)"), "{stderr}");
     assert!(stderr.contains("are held already, the most by `"), "{stderr}");
     assert!(stderr.contains("raise `memory_budget_mb`"), "{stderr}");
     assert!(!out.exists(), "a refused render wrote its output");

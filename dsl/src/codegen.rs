@@ -482,7 +482,7 @@ fn main_for(material: &Material, pass: Pass, stage: Stage, has_block: bool) -> S
                 _ => (FLIP_BACK_FACES, "clamp(dp_sanitize(o.glow), 0.0, 1.0)"),
             };
             format!(
-                "{SURFACE_IN_HEAD}{flip}    return s;\n}}\n\nvoid main() {{\n    SurfaceOut o = surface(dp_surface_in());\n    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.\n    out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, {out});\n}}\n"
+                "{SURFACE_IN_HEAD}{flip}    return s;\n}}\n\nvoid main() {{\n    SurfaceOut o = surface(dp_surface_in());\n    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).\n    out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, {out});\n}}\n"
             )
         }
         (Domain::Particle, Stage::Vertex) => {

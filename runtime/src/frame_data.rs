@@ -228,8 +228,9 @@ pub fn block_offsets(glsl: &str) -> (HashMap<String, u32>, u32) {
     (offsets, offset)
 }
 
-/// Radiance is stored in the UNORM HDR target divided by this (`frame.hdr.y`), and the post
-/// materials multiply it back: a straight 10-bit channel then holds [0, 4] (section 3.3.2).
+/// Radiance is stored in the HDR targets divided by this (`frame.hdr.y`), and the post
+/// materials multiply it back: a 10-bit UNORM channel (the reflection buffer) then holds
+/// [0, 4] (section 3.3.2); the scene's half-float target keeps its precision at any scale.
 pub const HDR_RANGE: f32 = 4.0;
 
 /// `FrameGlobals` (set 0, binding 0) for `inputs`, drawn from `view` (the camera, or the

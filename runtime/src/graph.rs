@@ -15,6 +15,12 @@
 //! [`downpour_dsl::frame::plan`], the one rule the compiler's reachability also uses. Each
 //! frame starts every target as [`Access::Nothing`] (its contents discarded): every target's
 //! first use in a frame must clear it or overwrite it entirely.
+//!
+//! That rule lets targets share memory: two targets of the same format and size whose uses do
+//! not overlap in the pass order (the scene before the glow, and the glow's result after it)
+//! are one image ([`alias_slots`]). Persistent targets, cube targets, buffers and the frame's
+//! outputs keep their own. The barrier before the second target's first use waits for the
+//! first target's last one, as between two uses of one target.
 
 use downpour_dsl::frame::{self, PlanPass};
 
@@ -220,12 +226,12 @@ impl GraphBuilder {
                 }
             }
         }
-        let mut images = Vec::with_capacity(self.targets.len());
+        let mut usages = Vec::with_capacity(self.targets.len());
         let mut buffers = Vec::with_capacity(self.targets.len());
         for (i, desc) in self.targets.iter().enumerate() {
             if let Some(bytes) = desc.buffer {
                 let used = self.keep_unused || !plan.usage[i].is_empty();
-                images.push(None);
+                usages.push(vk::ImageUsageFlags::empty());
                 buffers.push(if used { Some(Buffer::new(device, &desc.name, storage_buffer(bytes))?) } else { None });
                 continue;
             }
@@ -243,26 +249,63 @@ impl GraphBuilder {
             if desc.persistent && !usage.is_empty() {
                 usage |= vk::ImageUsageFlags::TRANSFER_DST;
             }
-            images.push(if usage.is_empty() {
-                None
+            usages.push(usage);
+        }
+        // One image per slot, with every use of the targets that share it.
+        let lives: Vec<Option<Life>> = (0..self.targets.len())
+            .map(|i| {
+                let t = &self.targets[i];
+                let output = self.outputs.iter().any(|(o, _)| o.0 == i);
+                let alone = t.buffer.is_some() || t.persistent || t.cube || output || self.keep_unused;
+                (!alone && !usages[i].is_empty()).then(|| {
+                    let at = |p: &PassId| self.passes[p.0].uses().any(|u| u.target.0 == i);
+                    let first = plan.order.iter().position(at).unwrap_or(0);
+                    let last = plan.order.iter().rposition(at).unwrap_or(first);
+                    Life { first, last, format: t.format, extent: t.extent(self.output_extent) }
+                })
+            })
+            .collect();
+        let slot_of = alias_slots(&lives);
+        let mut slot_image: Vec<Option<usize>> = vec![None; self.targets.len()];
+        let mut images: Vec<Image> = Vec::new();
+        let mut phys = Vec::with_capacity(self.targets.len());
+        for (i, desc) in self.targets.iter().enumerate() {
+            if usages[i].is_empty() {
+                phys.push(None);
+                continue;
+            }
+            let owner = slot_of[i].unwrap_or(i);
+            if let Some(shared) = slot_image[owner] {
+                phys.push(Some(shared));
+                continue;
+            }
+            let usage = (0..self.targets.len())
+                .filter(|&j| slot_of[j].unwrap_or(j) == owner)
+                .fold(vk::ImageUsageFlags::empty(), |u, j| u | usages[j]);
+            let extent = desc.extent(self.output_extent);
+            let image_desc = if desc.cube {
+                ImageDesc::cube(desc.format, extent.width, usage)
             } else {
-                let extent = desc.extent(self.output_extent);
-                let image_desc = if desc.cube {
-                    ImageDesc::cube(desc.format, extent.width, usage)
-                } else {
-                    ImageDesc::flat(desc.format, extent.width, extent.height, usage)
-                };
-                Some(Image::new(device, &desc.name, image_desc)?)
-            });
+                ImageDesc::flat(desc.format, extent.width, extent.height, usage)
+            };
+            // A shared image is named after the targets it holds.
+            let names: Vec<&str> = (0..self.targets.len())
+                .filter(|&j| slot_of[j].is_some_and(|s| s == owner))
+                .map(|j| self.targets[j].name.as_str())
+                .collect();
+            let name = if names.len() > 1 { names.join(" + ") } else { desc.name.clone() };
+            images.push(Image::new(device, &name, image_desc)?);
+            slot_image[owner] = Some(images.len() - 1);
+            phys.push(Some(images.len() - 1));
         }
         // Buffers and persistent images start at zero: their first frame reads zeros.
         let created: Vec<&Buffer> = buffers.iter().flatten().collect();
         let kept: Vec<&Image> = self
             .targets
             .iter()
-            .zip(&images)
+            .zip(&phys)
             .filter(|(t, _)| t.persistent && !matches!(t.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT))
-            .filter_map(|(_, i)| i.as_ref())
+            .filter_map(|(_, i)| i.map(|i| &images[i]))
             .collect();
         if !created.is_empty() || !kept.is_empty() {
             device.submit_and_wait("zero persistent resources", |rec| {
@@ -280,9 +323,9 @@ impl GraphBuilder {
         let last =
             self.targets.iter().map(|t| if t.persistent { Access::TransferWrite } else { Access::Nothing }).collect();
         // Each face of a cube image as a 2D view, for rendering into it.
-        let mut faces = Vec::with_capacity(images.len());
-        for (desc, image) in self.targets.iter().zip(&images) {
-            faces.push(match (desc.cube, image) {
+        let mut faces = Vec::with_capacity(phys.len());
+        for (desc, image) in self.targets.iter().zip(&phys) {
+            faces.push(match (desc.cube, image.map(|i| &images[i])) {
                 (true, Some(image)) => {
                     (0..6).map(|f| image.create_view(ViewDesc::layer(f))).collect::<Result<Vec<_>>>()?
                 }
@@ -293,6 +336,7 @@ impl GraphBuilder {
             targets: self.targets,
             faces,
             images,
+            phys,
             buffers,
             passes: self.passes,
             order: plan.order,
@@ -313,6 +357,52 @@ fn storage_buffer(bytes: u64) -> BufferDesc {
 struct Plan {
     order: Vec<PassId>,
     usage: Vec<vk::ImageUsageFlags>,
+}
+
+/// Where a target that may share its image is used: the first and last of its kept passes
+/// (positions in the pass order), and what an image must be to hold it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Life {
+    first: usize,
+    last: usize,
+    format: vk::Format,
+    extent: vk::Extent2D,
+}
+
+/// The image each target shares, as the index of the first target of its slot (`None`: its
+/// own). Greedy in order of first use: a target takes the slot of the same format and extent
+/// that fell free the earliest, a slot being free once its last target's last pass ran
+/// before this target's first. Targets without a [`Life`] are left alone.
+fn alias_slots(lives: &[Option<Life>]) -> Vec<Option<usize>> {
+    let mut by_first: Vec<usize> = (0..lives.len()).filter(|&i| lives[i].is_some()).collect();
+    by_first.sort_by_key(|&i| (lives[i].map_or(0, |l| l.first), i));
+    // Each slot: its first target, and the last pass that uses it so far.
+    let mut slots: Vec<(usize, usize)> = Vec::new();
+    let mut slot_of = vec![None; lives.len()];
+    for i in by_first {
+        let Some(life) = lives[i] else { continue };
+        let free = slots
+            .iter_mut()
+            .filter(|(owner, busy)| {
+                let o = lives[*owner].expect("slots hold targets with lives");
+                *busy < life.first && o.format == life.format && o.extent == life.extent
+            })
+            .min_by_key(|(_, busy)| *busy);
+        match free {
+            Some((owner, busy)) => {
+                slot_of[i] = Some(*owner);
+                *busy = life.last;
+            }
+            None => slots.push((i, life.last)),
+        }
+    }
+    // A slot that holds one target is that target's own image.
+    for (owner, _) in &slots {
+        if slot_of.contains(&Some(*owner)) {
+            slot_of[*owner] = Some(*owner);
+        }
+    }
+    slot_of
 }
 
 fn usage_for(access: Access) -> vk::ImageUsageFlags {
@@ -367,7 +457,10 @@ fn plan(passes: &[PassDecl], target_count: usize, outputs: &[(TargetId, Access)]
 /// Targets created and passes ordered, ready to record frames.
 pub struct FrameGraph {
     targets: Vec<TargetDesc>,
-    images: Vec<Option<Image>>,
+    /// The images; targets that share one ([`alias_slots`]) name the same index in `phys`.
+    images: Vec<Image>,
+    /// Each target's image in `images`, if any kept pass uses it.
+    phys: Vec<Option<usize>>,
     buffers: Vec<Option<Buffer>>,
     /// The face views of each cube image (empty for other targets).
     faces: Vec<Vec<ImageView>>,
@@ -381,7 +474,18 @@ pub struct FrameGraph {
 impl FrameGraph {
     /// The image of a target, if any kept pass uses it.
     pub fn image(&self, target: TargetId) -> Option<&Image> {
-        self.images.get(target.0).and_then(Option::as_ref)
+        self.phys.get(target.0).copied().flatten().map(|i| &self.images[i])
+    }
+
+    /// The pairs of targets that share one image, by name.
+    pub fn shared_targets(&self) -> Vec<(&str, &str)> {
+        let mut pairs = Vec::new();
+        for (i, a) in self.phys.iter().enumerate() {
+            if let Some(j) = (0..i).find(|&j| a.is_some() && self.phys[j] == *a) {
+                pairs.push((self.targets[j].name.as_str(), self.targets[i].name.as_str()));
+            }
+        }
+        pairs
     }
 
     /// The buffer of a storage-buffer resource, if any kept pass uses it.
@@ -411,7 +515,7 @@ impl FrameGraph {
         self.targets
             .iter()
             .enumerate()
-            .filter(|(i, _)| self.images[*i].is_some() || self.buffers[*i].is_some())
+            .filter(|(i, _)| self.phys[*i].is_some() || self.buffers[*i].is_some())
             .map(|(_, t)| t.name.as_str())
             .collect()
     }
@@ -429,15 +533,24 @@ impl FrameGraph {
             t.reset(rec);
         }
         // A persistent resource holds what the last frame left (frames are waited for in turn).
-        let mut state: Vec<Access> = self.last.borrow().clone();
-        // Whether the target's last use wrote it: then even the same access needs a barrier.
-        let mut written: Vec<bool> = self.targets.iter().map(|t| t.persistent).collect();
+        // State is kept per resource in memory: targets sharing an image share it, so the first
+        // use of the second waits for the last use of the first.
+        let n = self.targets.len();
+        let at = |t: usize| self.phys[t].map_or(t, |i| n + i);
+        let mut state = vec![Access::Nothing; n + self.images.len()];
+        let mut written = vec![false; n + self.images.len()];
+        for (t, desc) in self.targets.iter().enumerate() {
+            if desc.persistent {
+                state[at(t)] = self.last.borrow()[t];
+                written[at(t)] = true;
+            }
+        }
         for &pass_id in &self.order {
             let pass = &self.passes[pass_id.0];
             for u in pass.uses() {
-                let t = u.target.0;
+                let t = at(u.target.0);
                 if state[t] != u.access || written[t] {
-                    if self.targets[t].buffer.is_some() {
+                    if self.targets[u.target.0].buffer.is_some() {
                         rec.memory_barrier(state[t], u.access);
                     } else {
                         rec.transition(self.require(u.target)?, state[t], u.access);
@@ -465,16 +578,17 @@ impl FrameGraph {
         }
         for &(target, access) in &self.outputs {
             if let (Some(image), None) = (self.image(target), self.targets[target.0].buffer) {
-                if state[target.0] != access || written[target.0] {
-                    rec.transition(image, state[target.0], access);
-                    state[target.0] = access;
+                let t = at(target.0);
+                if state[t] != access || written[t] {
+                    rec.transition(image, state[t], access);
+                    state[t] = access;
                 }
             }
         }
         let mut last = self.last.borrow_mut();
         for (i, t) in self.targets.iter().enumerate() {
             if t.persistent {
-                last[i] = state[i];
+                last[i] = state[at(i)];
             }
         }
         Ok(())
@@ -569,6 +683,38 @@ mod tests {
         let plan = plan(&passes, 2, &[(TargetId(1), Access::TransferRead)]).unwrap();
         assert_eq!(plan.order, [PassId(1)]);
         assert!(plan.usage[0].is_empty());
+    }
+
+    fn life(first: usize, last: usize, format: vk::Format, width: u32) -> Option<Life> {
+        Some(Life { first, last, format, extent: vk::Extent2D { width, height: width } })
+    }
+
+    #[test]
+    fn targets_whose_uses_do_not_overlap_share_an_image_of_their_format_and_size() {
+        let f16 = vk::Format::R16G16B16A16_SFLOAT;
+        let lives = [
+            life(1, 6, f16, 64),                                  // 0 the scene
+            life(2, 3, f16, 64),                                  // 1 a copy of it, read at 3
+            life(4, 5, f16, 64),                                  // 2 another copy, after the first is read
+            life(6, 8, f16, 64),                                  // 3 the scene's next version, written at 6
+            life(7, 9, f16, 64),                                  // 4 the glow's result, after the scene's last use
+            life(4, 5, vk::Format::A2B10G10R10_UNORM_PACK32, 64), // 5 another format
+            life(4, 5, f16, 32),                                  // 6 another size
+            None,                                                 // 7 persistent, an output or a buffer
+        ];
+        let slots = alias_slots(&lives);
+        assert_eq!(slots[0], Some(0), "the scene holds the first slot");
+        assert_eq!((slots[1], slots[2], slots[3]), (Some(1), Some(1), Some(1)), "the copies and the next version");
+        assert_eq!(slots[4], Some(0), "the glow's result takes the scene's image once it is read");
+        assert_eq!((slots[5], slots[6], slots[7]), (None, None, None));
+        // No two targets of one slot are ever in use at once.
+        for i in 0..lives.len() {
+            for j in 0..i {
+                if let (Some(a), Some(b), Some(x), Some(y)) = (slots[i], slots[j], lives[i], lives[j]) {
+                    assert!(a != b || x.first > y.last || y.first > x.last, "targets {j} and {i} overlap");
+                }
+            }
+        }
     }
 
     #[test]

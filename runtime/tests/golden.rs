@@ -6,7 +6,7 @@
 //! code (fog, glow, a directional shadow, and the same corner without post-processing)
 //! rendered at 256×144 on the validating device and compared with the PNGs committed under
 //! `runtime/tests/golden/`; and the lightning flash of `scenes/test_lightning` measured
-//! against a frame after it.
+//! against a frame after it, whose near-black detail must survive.
 //!
 //! Two measures must both pass. **FLIP** (NVIDIA's perceptual difference of an image from its
 //! reference, through the `nv-flip` crate, at the default 67 pixels per degree): its mean over
@@ -254,6 +254,20 @@ fn a_lightning_flash_is_brighter_than_the_frame_after_it() {
     assert!(
         flash > dark * 1.25 && flash - dark > 0.01,
         "mean luminance during the flash {flash:.4}, after it {dark:.4}"
+    );
+    // Near black survives after the flash: the dark frame (ambient 0.01) keeps its detail.
+    // A 10-bit UNORM target over [0, 4] stored the floor's radiance in a handful of steps and
+    // displayed most of it as black; half floats keep it (the accuracy report's HDR rows).
+    let codes: Vec<u8> = frames[1].pixels.chunks_exact(4).map(|p| p[1]).collect();
+    let black = codes.iter().filter(|&&c| c == 0).count() as f64 / codes.len() as f64;
+    let mut levels: Vec<u8> = codes.iter().copied().filter(|&c| c < 32).collect();
+    levels.sort_unstable();
+    levels.dedup();
+    // Measured on lavapipe: 0.59 black (the sky is) and 12 levels; with rgb10a2, 0.88 and 2.
+    assert!(
+        black < 0.7 && levels.len() >= 8,
+        "after the flash {black:.3} of the pixels black, {} levels",
+        levels.len()
     );
 }
 

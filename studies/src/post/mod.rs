@@ -15,6 +15,7 @@
 //! - [`render`]: the glow's GPU time at each of its `passes`, the plane test scene rendered.
 //! - [`report`]: their sections of `downpour report accuracy`.
 
+pub mod banding;
 pub mod fresnel;
 pub mod glow;
 pub mod kernel;

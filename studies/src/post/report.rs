@@ -240,6 +240,7 @@ pub fn write_sections(
     let includes = IncludeLibrary::load(includes, &includes.to_string_lossy()).map_err(ReportError::Shader)?;
     let includes = &includes;
     write_size_section(md, command);
+    write_banding_section(md, command);
     // The kernels are timed on a device of their own, of the same name: on lavapipe, a device
     // that has rendered frames no longer brackets a dispatch with its timestamps (the report's
     // renders, the glow's above and the reflections' before it, come first).
@@ -267,6 +268,67 @@ pub fn write_sections(
     write_tonemap_section(md, out, command, &name, k, tone_ns, resolution)?;
     write_fresnel_section(md, command, &name, &rows, &fresnel_ns, exact_ns, resolution);
     Ok(())
+}
+
+fn write_banding_section(md: &mut String, command: &str) {
+    use super::banding::{self, Format};
+    let _ = writeln!(md, "## Post: the HDR target's format against banding\n");
+    let _ = writeln!(
+        md,
+        "The scene's radiance is stored in the HDR target over the range {} (`frame.hdr.y`), tone-mapped by the \
+         default spline and stored as 8-bit sRGB (`studies/src/post/banding.rs`, f64 with each format's rounding). \
+         The ramp: radiance from 0 to {} over {} pixels, the dark part of the frame (the corner's ambient is 0.03 \
+         to 0.05), which the display shows as codes 0 to {}. *Widest run*: the widest run of equal display codes \
+         along the ramp, where the radiance changes at every pixel (the issue's metric); the exact pipeline's is the \
+         display's own. *Largest jump*: the most display codes between neighbouring pixels. *Darkest shown*: the \
+         least radiance that displays as anything but black. *Dither*: the mean over the ramp of \
+         |display − exact| in codes, rounded plainly, and for the mean over {} pixels of the tone map's dither \
+         (`dither_srgb8`, one step of the stored code). The choice is `rgba16f` (with the dither on): 8 bytes a \
+         pixel, its copies and versions sharing images in the frame graph. Reproduce: `{command}`.\n",
+        banding::HDR_RANGE,
+        banding::RAMP_TOP,
+        banding::RAMP_PIXELS,
+        banding::display(banding::RAMP_TOP, None),
+        banding::DITHER_FRAMES,
+    );
+    let _ = writeln!(
+        md,
+        "| HDR target | bytes / pixel | MB at 1080p | widest run (pixels) | largest jump (codes) | display levels | \
+         darkest shown | error plain (codes) | error, dithered mean (codes) |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let exact = banding::banding(None);
+    let _ = writeln!(
+        md,
+        "| exact (f64) | – | – | {} | {} | {} | {} | 0 | – |",
+        exact.widest_run,
+        exact.largest_jump,
+        exact.levels,
+        sci(exact.darkest_shown)
+    );
+    for f in Format::ALL {
+        let b = banding::banding(Some(f));
+        let (plain, dithered) = banding::dither_error(f);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.1} | {} | {} | {} | {} | {:.3} | {:.3} |",
+            f.name(),
+            f.bytes_per_pixel(),
+            f64::from(f.bytes_per_pixel()) * 1920.0 * 1080.0 / 1e6,
+            b.widest_run,
+            b.largest_jump,
+            b.levels,
+            sci(b.darkest_shown),
+            plain,
+            dithered
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nWhat it does not show: colour (a grey ramp), exposure, the glow added before the tone map, filtering of \
+         the target, and the GPU's own rounding (the mirror is f64; the device rounds to nearest even as modelled). \
+         The 11-bit float would halve the memory but has no alpha, where the frame keeps its glow amount.\n"
+    );
 }
 
 fn write_glow_section(

@@ -17,4 +17,5 @@ pub mod bake;
 pub mod kernel;
 pub mod pcf;
 pub mod report;
+pub mod rgbs_filter;
 pub mod sobel;

@@ -85,6 +85,7 @@ pub fn write_sections(
     let scene = load_scene(&root.join(BAKE_SCENE)).map_err(ReportError::Shader)?;
     let study = bake_noise(&scene, &RAYS, REFERENCE_RAYS, BAKE_THREADS, REPEATS).map_err(ReportError::Shader)?;
     write_bake_section(md, out, command, &study, scene.ambient)?;
+    write_rgbs_filter_section(md, command);
     Ok(())
 }
 
@@ -558,4 +559,48 @@ fn write_bake_section(
         agree.0, agree.1
     );
     Ok(())
+}
+
+fn write_rgbs_filter_section(md: &mut String, command: &str) {
+    use super::rgbs_filter::{self as f, Filter};
+    let _ = writeln!(md, "## Shading: filtering the RGBS lightmaps\n");
+    let _ = writeln!(
+        md,
+        "A lamp's pool of light on a dark floor ({} · exp(−r²/σ²) + {}, σ = {} texels) baked into a {}² RGBS \
+         lightmap of range {} as the baker encodes it (the smallest of the four scales that holds the value, 8-bit \
+         colour), read at {} points a texel in each direction (`studies/src/shading/rgbs_filter.rs`, f64). The \
+         reference is the bilinear blend of the exact texel values (a float lightmap and a linear sampler), so the \
+         rows measure the filtering; the last row is the encoding's own rounding at the texel centres. Relative \
+         errors |Δ| / reference. The library reads lightmaps with `rgbs_decode_bilinear` (four fetches); a \
+         linear sampler on the stored texels (one fetch) blends scales with colours and decodes wrongly where \
+         neighbours' scales differ; nearest sampling (one fetch, before) shows the texels as blocks. Reproduce: \
+         `{command}`.\n",
+        f::POOL,
+        f::FLOOR,
+        f::SIGMA_TEXELS,
+        f::SIZE,
+        f::RANGE,
+        f::MAGNIFY,
+    );
+    let _ = writeln!(md, "| read | fetches | max \\|Δ\\| / ref | mean \\|Δ\\| / ref | points off by > 5 % |");
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|");
+    let row = |md: &mut String, name: &str, fetches: String, e: f::FilterError| {
+        let _ = writeln!(
+            md,
+            "| {name} | {fetches} | {} | {} | {:.2} % |",
+            sci(e.max_relative),
+            sci(e.mean_relative),
+            100.0 * e.over_5_percent
+        );
+    };
+    for filter in Filter::ALL {
+        row(md, filter.name(), filter.fetches().to_string(), f::measure(filter));
+    }
+    row(md, "the encoding alone (texel centres)", "–".to_owned(), f::encoding_error());
+    let _ = writeln!(
+        md,
+        "\nWhat it does not show: the GPU time of the four fetches (a lightmap read is one of a dozen texture reads \
+         of a wet surface), mipmaps (lightmaps keep one level), and colour: one channel, where the scale is shared \
+         by three.\n"
+    );
 }
