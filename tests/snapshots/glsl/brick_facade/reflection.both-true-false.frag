@@ -5,13 +5,13 @@
 // axis wet = true
 // axis fog = false
 // include math fba22c36 (6 of 11 functions)
-// include hdr 942960f5 (2 of 8 functions)
+// include hdr 54249abb (3 of 12 functions)
 // include shadow 8398ff79 (6 of 6 functions)
 // include lightning 0ef3d890 (3 of 4 functions)
-// include lighting 9278f796 (5 of 5 functions)
+// include lighting 901272a0 (5 of 5 functions)
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
-// include normal_map 7fd0fdbf (2 of 2 functions)
+// include normal_map 4acba47c (2 of 2 functions)
 // include wet 9f82b8e9 (2 of 5 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
@@ -68,10 +68,11 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float porosity; // offset 28 (float)
-    float fresnel_power; // offset 32 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float porosity; // offset 32 (float)
+    float fresnel_power; // offset 36 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
@@ -154,12 +155,13 @@ layout(location = 0) out vec4 out_color;
 #include "normal_map.glsl"
 #include "wet.glsl"
 
-#line 32 "materials/street/brick_facade.toml"
+#line 33 "materials/street/brick_facade.toml"
 SurfaceOut surface(SurfaceIn s) {
-    vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
-    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, s.uv0).rgb, params.normal_strength);
+    vec2 uv = s.uv0 / params.tile;
+    vec3 base = texture(albedo, uv).rgb * params.tint.rgb;
+    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, uv).rgb, params.normal_strength);
 #if WET
-    float wetness = params.wetness * saturate(texture(rain_streaks, s.uv0).r);
+    float wetness = params.wetness * saturate(texture(rain_streaks, uv).r);
 #else
     float wetness = 0.0;
 #endif
@@ -197,6 +199,6 @@ SurfaceIn dp_surface_in() {
 
 void main() {
     SurfaceOut o = surface(dp_surface_in());
-    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.
+    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).
     out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, 1.0);
 }

@@ -50,13 +50,14 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float gap_water; // offset 28 (float)
-    float porosity; // offset 32 (float)
-    float fresnel_power; // offset 36 (float)
-    float reflectivity; // offset 40 (float)
-    float reflection_warp; // offset 44 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float gap_water; // offset 32 (float)
+    float porosity; // offset 36 (float)
+    float fresnel_power; // offset 40 (float)
+    float reflectivity; // offset 44 (float)
+    float reflection_warp; // offset 48 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;

@@ -159,6 +159,6 @@ SurfaceIn dp_surface_in() {
 
 void main() {
     SurfaceOut o = surface(dp_surface_in());
-    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.
+    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).
     out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, 1.0);
 }

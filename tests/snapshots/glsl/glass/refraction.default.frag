@@ -4,11 +4,11 @@
 // include particles bfdfc2cb (0 of 4 functions)
 // include droplets b60f787c (3 of 12 functions)
 // include fresnel 88d861a2 (2 of 3 functions)
-// include hdr 942960f5 (0 of 8 functions)
+// include hdr 54249abb (0 of 12 functions)
 // include shadow 8398ff79 (6 of 6 functions)
 // include lightning 0ef3d890 (0 of 4 functions)
-// include lighting 9278f796 (4 of 5 functions)
-// include normal_map 7fd0fdbf (1 of 2 functions)
+// include lighting 901272a0 (4 of 5 functions)
+// include normal_map 4acba47c (1 of 2 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -191,6 +191,6 @@ SurfaceIn dp_surface_in() {
 
 void main() {
     SurfaceOut o = surface(dp_surface_in());
-    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.
+    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).
     out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, clamp(dp_sanitize(o.glow), 0.0, 1.0));
 }

@@ -51,10 +51,11 @@ layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     vec4 metal_tint; // offset 16 (color)
     float normal_strength; // offset 32 (float)
-    float roughness; // offset 36 (float)
-    float metal_roughness; // offset 40 (float)
-    float wetness; // offset 44 (float)
-    float fresnel_power; // offset 48 (float)
+    float tile; // offset 36 (float)
+    float roughness; // offset 40 (float)
+    float metal_roughness; // offset 44 (float)
+    float wetness; // offset 48 (float)
+    float fresnel_power; // offset 52 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D chipping;

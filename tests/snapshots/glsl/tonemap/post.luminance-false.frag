@@ -3,7 +3,7 @@
 // axis curve = luminance
 // axis dither = false
 // include math fba22c36 (8 of 11 functions)
-// include hdr 942960f5 (3 of 8 functions)
+// include hdr 54249abb (6 of 12 functions)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_GOOGLE_cpp_style_line_directive : require
@@ -83,7 +83,7 @@ layout(location = 0) out vec4 out_color;
 #include "hdr.glsl"
 #include "math.glsl"
 
-#line 26 "materials/post/tonemap.toml"
+#line 27 "materials/post/tonemap.toml"
 vec4 fullscreen(FullscreenIn f) {
     vec4 scene = texture(hdr_color, f.uv);
     // The HDR target stores radiance divided by its range (frame.hdr.y).
@@ -97,7 +97,7 @@ vec4 fullscreen(FullscreenIn f) {
     // Triangular noise one 8-bit step wide, different every frame.
     uint h = hash_pixel(uvec2(f.pixel), uint(max(frame.time.z, 0.0)));
     float noise = random01(h) + random01(hash_u32(h)) - 1.0;
-    display = saturate(display + noise / 255.0);
+    display = dither_srgb8(display, noise);
 #endif
     return vec4(display, scene.a);
 }

@@ -50,15 +50,16 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float porosity; // offset 28 (float)
-    float fresnel_power; // offset 32 (float)
-    float puddle_influence; // offset 36 (float)
-    float ripple_scale; // offset 40 (float)
-    float ripple_rotation; // offset 44 (angle)
-    float reflectivity; // offset 48 (float)
-    float reflection_warp; // offset 52 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float porosity; // offset 32 (float)
+    float fresnel_power; // offset 36 (float)
+    float puddle_influence; // offset 40 (float)
+    float ripple_scale; // offset 44 (float)
+    float ripple_rotation; // offset 48 (angle)
+    float reflectivity; // offset 52 (float)
+    float reflection_warp; // offset 56 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;

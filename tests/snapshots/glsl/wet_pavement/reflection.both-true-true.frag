@@ -5,13 +5,13 @@
 // axis puddles = true
 // axis fog = true
 // include math fba22c36 (6 of 11 functions)
-// include hdr 942960f5 (2 of 8 functions)
+// include hdr 54249abb (3 of 12 functions)
 // include shadow 8398ff79 (6 of 6 functions)
 // include lightning 0ef3d890 (3 of 4 functions)
-// include lighting 9278f796 (5 of 5 functions)
+// include lighting 901272a0 (5 of 5 functions)
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
-// include normal_map 7fd0fdbf (2 of 2 functions)
+// include normal_map 4acba47c (2 of 2 functions)
 // include wet 9f82b8e9 (5 of 5 functions)
 // include reflections c282656c (1 of 2 functions)
 #version 450
@@ -70,15 +70,16 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float porosity; // offset 28 (float)
-    float fresnel_power; // offset 32 (float)
-    float puddle_influence; // offset 36 (float)
-    float ripple_scale; // offset 40 (float)
-    float ripple_rotation; // offset 44 (angle)
-    float reflectivity; // offset 48 (float)
-    float reflection_warp; // offset 52 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float porosity; // offset 32 (float)
+    float fresnel_power; // offset 36 (float)
+    float puddle_influence; // offset 40 (float)
+    float ripple_scale; // offset 44 (float)
+    float ripple_rotation; // offset 48 (angle)
+    float reflectivity; // offset 52 (float)
+    float reflection_warp; // offset 56 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
@@ -164,15 +165,16 @@ layout(location = 0) out vec4 out_color;
 #include "wet.glsl"
 #include "reflections.glsl"
 
-#line 44 "materials/street/wet_pavement.toml"
+#line 45 "materials/street/wet_pavement.toml"
 SurfaceOut surface(SurfaceIn s) {
-    vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
-    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, s.uv0).rgb, params.normal_strength);
+    vec2 uv = s.uv0 / params.tile;
+    vec3 base = texture(albedo, uv).rgb * params.tint.rgb;
+    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, uv).rgb, params.normal_strength);
     float wetness = params.wetness;
     float rough = wet_roughness(params.roughness, wetness, params.porosity);
 #if PUDDLES
     // Standing water is nearly a mirror, rippled by the rain, and the ground under it is soaked.
-    float puddle = puddle_coverage(texture(puddle_depth, s.uv0).r, params.puddle_influence);
+    float puddle = puddle_coverage(texture(puddle_depth, s.uv1).r, params.puddle_influence);
     vec2 ripple_uv = puddle_ripple_uv(s.world_pos, params.ripple_scale, params.ripple_rotation);
     vec3 water = puddle_ripple_normal(s.normal, texture(ripple_normals, ripple_uv).rgb, params.ripple_rotation);
     n = dp_safe_normalize(mix(n, water, puddle), s.normal);
@@ -216,6 +218,6 @@ SurfaceIn dp_surface_in() {
 
 void main() {
     SurfaceOut o = surface(dp_surface_in());
-    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.
+    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).
     out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, 1.0);
 }

@@ -50,16 +50,17 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float fresnel_power; // offset 28 (float)
-    vec3 pane_origin; // offset 32 (vec3)
-    vec3 pane_right; // offset 48 (vec3)
-    vec3 pane_down; // offset 64 (vec3)
-    vec3 light_dir; // offset 80 (vec3)
-    float droplet_shadow; // offset 92 (float)
-    float caustic; // offset 96 (float)
-    float caustic_threshold; // offset 100 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float fresnel_power; // offset 32 (float)
+    vec3 pane_origin; // offset 48 (vec3)
+    vec3 pane_right; // offset 64 (vec3)
+    vec3 pane_down; // offset 80 (vec3)
+    vec3 light_dir; // offset 96 (vec3)
+    float droplet_shadow; // offset 108 (float)
+    float caustic; // offset 112 (float)
+    float caustic_threshold; // offset 116 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;

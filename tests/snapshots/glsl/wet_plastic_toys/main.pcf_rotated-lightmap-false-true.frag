@@ -5,13 +5,13 @@
 // axis fog = false
 // axis droplet_shadows = true
 // include math fba22c36 (6 of 11 functions)
-// include hdr 942960f5 (2 of 8 functions)
+// include hdr 54249abb (3 of 12 functions)
 // include shadow 8398ff79 (6 of 6 functions)
 // include lightning 0ef3d890 (3 of 4 functions)
-// include lighting 9278f796 (5 of 5 functions)
+// include lighting 901272a0 (5 of 5 functions)
 // include fresnel 88d861a2 (1 of 3 functions)
 // include fog 9b3d8033 (1 of 3 functions)
-// include normal_map 7fd0fdbf (2 of 2 functions)
+// include normal_map 4acba47c (2 of 2 functions)
 // include wet 9f82b8e9 (1 of 5 functions)
 // include particles bfdfc2cb (0 of 4 functions)
 // include droplets b60f787c (3 of 12 functions)
@@ -69,16 +69,17 @@ layout(set = 0, binding = 2) uniform sampler2D shadow_rotation;
 layout(set = 1, binding = 0, std140) uniform MaterialParams {
     vec4 tint; // offset 0 (color)
     float normal_strength; // offset 16 (float)
-    float roughness; // offset 20 (float)
-    float wetness; // offset 24 (float)
-    float fresnel_power; // offset 28 (float)
-    vec3 pane_origin; // offset 32 (vec3)
-    vec3 pane_right; // offset 48 (vec3)
-    vec3 pane_down; // offset 64 (vec3)
-    vec3 light_dir; // offset 80 (vec3)
-    float droplet_shadow; // offset 92 (float)
-    float caustic; // offset 96 (float)
-    float caustic_threshold; // offset 100 (float)
+    float tile; // offset 20 (float)
+    float roughness; // offset 24 (float)
+    float wetness; // offset 28 (float)
+    float fresnel_power; // offset 32 (float)
+    vec3 pane_origin; // offset 48 (vec3)
+    vec3 pane_right; // offset 64 (vec3)
+    vec3 pane_down; // offset 80 (vec3)
+    vec3 light_dir; // offset 96 (vec3)
+    float droplet_shadow; // offset 108 (float)
+    float caustic; // offset 112 (float)
+    float caustic_threshold; // offset 116 (float)
 } params;
 layout(set = 1, binding = 1) uniform sampler2D albedo;
 layout(set = 1, binding = 2) uniform sampler2D normal_map;
@@ -162,11 +163,12 @@ layout(location = 0) out vec4 out_color;
 #include "wet.glsl"
 #include "droplets.glsl"
 
-#line 42 "materials/street/wet_plastic_toys.toml"
+#line 43 "materials/street/wet_plastic_toys.toml"
 SurfaceOut surface(SurfaceIn s) {
+    vec2 uv = s.uv0 / params.tile;
     // Plastic is not porous: water does not darken it, it only makes it glossier.
-    vec3 base = texture(albedo, s.uv0).rgb * params.tint.rgb;
-    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, s.uv0).rgb, params.normal_strength);
+    vec3 base = texture(albedo, uv).rgb * params.tint.rgb;
+    vec3 n = normal_from_map(s.normal, s.tangent, texture(normal_map, uv).rgb, params.normal_strength);
     float rough = wet_roughness(params.roughness, params.wetness, 0.0);
     vec3 color = base * lightmap_radiance(s.uv1);
 #if PASS != PASS_REFLECTION
@@ -206,6 +208,6 @@ SurfaceIn dp_surface_in() {
 
 void main() {
     SurfaceOut o = surface(dp_surface_in());
-    // The HDR target is UNORM: radiance is stored divided by frame.hdr.y.
+    // Radiance is stored divided by frame.hdr.y (the range of the frame's UNORM HDR targets).
     out_color = vec4(dp_sanitize(o.color) * frame.hdr.x, clamp(dp_sanitize(o.glow), 0.0, 1.0));
 }
