@@ -34,7 +34,7 @@ fn luminance(image: &Rgba8Image, region: impl Fn(u32, u32) -> bool) -> f64 {
 }
 
 fn frames(scene: &Scene, pack: &Arc<Pack>) -> Vec<Rgba8Image> {
-    let options = RenderOptions { keep_frames: true, ..RenderOptions::default() };
+    let options = RenderOptions { keep_frames: true, ..library_textures() };
     render(scene, Arc::clone(pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames
 }
 
@@ -110,7 +110,7 @@ fn the_sparks_effect_adds_moving_light_around_the_lamp_and_runs_the_same_twice()
     assert!(pack.manifest.effects.iter().any(|e| e.name == "sparks"), "the scene's effect is in its pack");
     let (w, h) = (320, 180);
     let render_frames = |scene: &Scene| {
-        let options = RenderOptions { keep_frames: true, size: Some([w, h]), ..RenderOptions::default() };
+        let options = RenderOptions { keep_frames: true, size: Some([w, h]), ..library_textures() };
         render(scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames
     };
     let with = render_frames(&scene);
@@ -172,7 +172,7 @@ description = "The HDR scene copied aside and drawn back from the copy"
 stage = "post"
 
 [targets.aside]
-format = "rgb10a2"
+format = "rgba16f"
 size = "output"
 
 [[passes]]
@@ -234,7 +234,7 @@ params = { offset = 0.0 }
     .unwrap();
     let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
     let (pack, _tmp) = build(&scene, "ripples");
-    let options = RenderOptions { keep_frames: true, frames: Some(8), ..RenderOptions::default() };
+    let options = RenderOptions { keep_frames: true, frames: Some(8), ..library_textures() };
     let run = || render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames;
     let (a, b) = (run(), run());
     for (x, y) in a.iter().zip(&b) {
@@ -306,8 +306,7 @@ params = { offset = 0.0 }
     .unwrap();
     let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
     let (pack, _tmp) = build(&scene, "above");
-    let options =
-        RenderOptions { keep_frames: true, frames: Some(1), size: Some([128, 128]), ..RenderOptions::default() };
+    let options = RenderOptions { keep_frames: true, frames: Some(1), size: Some([128, 128]), ..library_textures() };
     let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
     let red: Vec<u8> = frame.pixels.chunks_exact(4).map(|p| p[0]).collect();
     let mut counts = std::collections::HashMap::new();
@@ -400,7 +399,7 @@ params = {{ offset = 0.0 }}
         .unwrap();
         let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
         let (pack, _tmp) = build(&scene, "mirror");
-        let options = RenderOptions { keep_frames: true, ..RenderOptions::default() };
+        let options = RenderOptions { keep_frames: true, ..library_textures() };
         let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
         let rows: Vec<u32> = (0..frame.height)
             .filter(|&y| {
@@ -514,7 +513,7 @@ vec4 fullscreen(FullscreenIn f) {
     .unwrap();
     let scene = load_scene(&dir.join("scene.toml")).unwrap_or_else(|d| panic!("{d}"));
     let (pack, _tmp) = build(&scene, "cube");
-    let options = RenderOptions { keep_frames: true, ..RenderOptions::default() };
+    let options = RenderOptions { keep_frames: true, ..library_textures() };
     let frame = &render(&scene, Arc::clone(&pack), &options).unwrap_or_else(|e| panic!("render: {e}")).frames[0];
     let eighth = |q: u32| -> [f64; 3] {
         let mut sum = [0.0; 3];
@@ -539,4 +538,9 @@ vec4 fullscreen(FullscreenIn f) {
     assert!(only(seen[3], 1), "up, towards +x and +z: the green box; {seen:?}");
     assert!(dark(seen[4]) && dark(seen[5]), "up towards -z or -x: nothing; {seen:?}");
     assert!(only(seen[6], 2) && dark(seen[7]), "-z: the blue box, +z nothing; {seen:?}");
+}
+
+/// Render options that find the texture defaults the library's materials name in its folder.
+fn library_textures() -> RenderOptions {
+    RenderOptions { texture_dirs: vec![common::repo().join("materials")], ..RenderOptions::default() }
 }

@@ -184,7 +184,8 @@ fn drops_refract_the_scene_behind_them() {
         100.0 * share(flat),
         flat.1
     );
-    assert!(at_edges.1 > 200 && flat.1 > 2000, "regions: {at_edges:?} {flat:?}");
+    // The street's textures leave fewer flat pixels behind the drops than a plain colour did.
+    assert!(at_edges.1 > 200 && flat.1 > 1000, "regions: {at_edges:?} {flat:?}");
     assert!(share(at_edges) > 0.005, "drops show nothing of the scene beside them: {at_edges:?}");
     assert!(share(flat) < 0.1 * share(at_edges), "refraction changes flat regions: {flat:?} against {at_edges:?}");
 }

@@ -458,3 +458,29 @@ fn a_shot_is_its_frame_of_a_render_from_the_start() {
     let both = render(&["scenes/rain", "--shot", "drops", "--frames", "2", "--out", &arg(&out)], &[]);
     assert_user_error(&both, &out, &["the argument '--shot <NAME>' cannot be used with '--frames <FRAMES>'"]);
 }
+
+/// The ToyShop corner at 1920×1080, every effect on, fits the budget of 128 MB of
+/// device memory (half the chapter's 240 MB), and its block-compressed textures take less than
+/// RGBA8 would. One frame on lavapipe: a few seconds.
+#[test]
+fn the_corner_at_1080p_holds_under_128_mb() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out_arg = out.to_string_lossy().into_owned();
+    let output = render(&["scenes/toyshop", "--size", "1920x1080", "--frames", "1", "--out", &out_arg], &[]);
+    assert!(output.status.success(), "{}", stderr_of(&output));
+    let report: serde_json::Value = serde_json::from_slice(&fs::read(out.join("report.json")).unwrap()).unwrap();
+    let memory = &report["memory"];
+    let total = finite_non_negative(&memory["total"], "memory.total");
+    assert!(total < 128e6, "the corner at 1080p holds {:.1} MB: {memory}", total / 1e6);
+    let textures = &report["textures"];
+    let rgba8: f64 = textures["formats"]
+        .as_array()
+        .expect("textures by format")
+        .iter()
+        .map(|f| finite_non_negative(&f["rgba8_bytes"], "rgba8_bytes"))
+        .sum();
+    let bytes = finite_non_negative(&textures["bytes"], "textures.bytes");
+    assert!(textures["block_compressed"].as_u64() > Some(0), "no texture is block-compressed: {textures}");
+    assert!(bytes < 0.75 * rgba8, "textures take {bytes} bytes, {rgba8} as RGBA8");
+}

@@ -63,14 +63,42 @@ pub struct PushConstants {
     pub stages: Vec<Stage>,
 }
 
+/// How a vertex attribute is stored in the vertex buffer; the shader reads it as floats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum VertexFormat {
+    /// Four 16-bit UNORM values (8 bytes).
+    Unorm16x4,
+    /// Two 16-bit UNORM values (4 bytes).
+    Unorm16x2,
+    /// Three 10-bit UNORM values and a 2-bit one (`A2B10G10R10`, 4 bytes).
+    Unorm10x3x2,
+}
+
 /// A vertex attribute.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct VertexInput {
     pub location: u32,
     pub name: String,
-    /// Number of 32-bit float components.
+    /// Number of float components the shader reads.
     pub components: u32,
+    pub format: VertexFormat,
+    /// Bytes from the start of the vertex.
+    pub offset: u32,
 }
+
+/// The surface domain's packed vertex (the chapter's vertex compression, section 3.2): the
+/// position in 16-bit UNORM within the mesh's bounds, the normal and the tangent in 10-10-10-2
+/// UNORM (the tangent's handedness in its 2 bits), one uv, the lightmap layout, in 16-bit UNORM
+/// within the mesh's uv bounds. The draw data's `position_lo`, `position_size` and `uv_bounds`
+/// undo the scaling; uv0 is the uv times `position_size.w`, the mesh's metres per uv.
+pub const SURFACE_VERTEX: [(&str, u32, VertexFormat, u32); 4] = [
+    ("position", 4, VertexFormat::Unorm16x4, 0),
+    ("normal", 4, VertexFormat::Unorm10x3x2, 8),
+    ("uv", 2, VertexFormat::Unorm16x2, 12),
+    ("tangent", 4, VertexFormat::Unorm10x3x2, 16),
+];
+/// Bytes per packed surface vertex (56 as floats).
+pub const SURFACE_VERTEX_STRIDE: u32 = 20;
 
 /// Everything a pipeline needs to know about a permutation's interface.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -126,7 +154,7 @@ pub fn param_block(material: &Material) -> ParamBlock {
 /// this block from its own struct with the same std140 layout.
 pub const FRAME_GLOBALS_SIZE: u32 = 6 * 64 + 17 * 16 + 8 * 32;
 /// Per-draw data (set 2, binding 0).
-pub const DRAW_DATA_SIZE: u32 = 2 * 64 + 4 * 16;
+pub const DRAW_DATA_SIZE: u32 = 2 * 64 + 7 * 16;
 /// Push constants of compute materials.
 pub const DISPATCH_SIZE: u32 = 32;
 
@@ -191,10 +219,16 @@ pub fn reflect(material: &Material, pass: Pass) -> Reflection {
         _ => {}
     }
     let vertex_inputs = if material.domain == Domain::Surface {
-        [("position", 3), ("normal", 3), ("uv0", 2), ("uv1", 2), ("tangent", 4)]
+        SURFACE_VERTEX
             .iter()
             .enumerate()
-            .map(|(i, (n, c))| VertexInput { location: i as u32, name: (*n).into(), components: *c })
+            .map(|(i, &(n, components, format, offset))| VertexInput {
+                location: i as u32,
+                name: n.into(),
+                components,
+                format,
+                offset,
+            })
             .collect()
     } else {
         Vec::new()

@@ -10,6 +10,7 @@ use downpour_dsl::layout::{ParamBlock, DRAW_DATA_SIZE, FRAME_GLOBALS_SIZE};
 use downpour_dsl::scene::{Camera, LightKind, Lightning, ParamOverride, Scene};
 
 use crate::math::{Mat4, Vec3};
+use crate::scene_gpu::VertexPacking;
 
 /// The point lights `frame.point_lights` holds (two vec4 each).
 pub const MAX_POINT_LIGHTS: usize = downpour_dsl::scene::MAX_DYNAMIC_POINT_LIGHTS;
@@ -314,8 +315,8 @@ pub fn frame_globals(inputs: &FrameInputs, view: &View) -> Vec<u8> {
     b.into_bytes()
 }
 
-/// `DrawData` (set 2, binding 0) of an object.
-pub fn draw_data(model: &Mat4, lightning_mix: [f32; 2]) -> Vec<u8> {
+/// `DrawData` (set 2, binding 0) of an object, whose mesh is packed by `packing`.
+pub fn draw_data(model: &Mat4, lightning_mix: [f32; 2], packing: &VertexPacking) -> Vec<u8> {
     let mut b = Std140::new(DRAW_DATA_SIZE);
     b.mat4(0, model);
     b.mat4(64, &model.inverse().transpose());
@@ -323,6 +324,10 @@ pub fn draw_data(model: &Mat4, lightning_mix: [f32; 2]) -> Vec<u8> {
     b.floats(144, &[lightning_mix[0], lightning_mix[1], 0.0, 0.0]);
     b.floats(160, &[1.0, 0.0, 1.0, 0.0]);
     b.floats(176, &[1.0, 1.0, 1.0, 0.0]);
+    let (lo, size) = (packing.position_lo, packing.position_size);
+    b.floats(192, &[lo[0], lo[1], lo[2], 0.0]);
+    b.floats(208, &[size[0], size[1], size[2], packing.detail_scale]);
+    b.floats(224, &[packing.uv_lo[0], packing.uv_lo[1], packing.uv_size[0], packing.uv_size[1]]);
     b.into_bytes()
 }
 
@@ -403,6 +408,6 @@ mod tests {
         assert_eq!(at["view"], 0);
         assert_eq!(at["camera_pos"], 384);
         assert_eq!(at["point_lights"] + 16 * 2 * MAX_POINT_LIGHTS as u32, size);
-        assert_eq!(draw_data(&Mat4::IDENTITY, [1.0, 0.0]).len(), DRAW_DATA_SIZE as usize);
+        assert_eq!(draw_data(&Mat4::IDENTITY, [1.0, 0.0], &VertexPacking::IDENTITY).len(), DRAW_DATA_SIZE as usize);
     }
 }

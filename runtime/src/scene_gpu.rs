@@ -10,9 +10,11 @@
 //! what it holds ([`mips`]) and every level is compressed ([`block`]); encoded textures are
 //! kept in a disk cache ([`encoded_cache`]) so a second render does not encode them again.
 //!
-//! Meshes are expanded to plain triangle lists in the interleaved layout of the surface
-//! domain's vertex inputs (position, normal, uv0, uv1, tangent: 14 floats), the layout
-//! [`crate::shaders::vertex_layout`] derives from the reflection. OBJ files carry one set of
+//! Meshes are expanded to plain triangle lists of float vertices ([`MeshData`]: position,
+//! normal, uv0, uv1, tangent, 14 floats) and packed for the device into the surface domain's
+//! 20-byte vertex ([`VertexPacking`]: 16-bit positions within the mesh's bounds, 10-10-10-2
+//! normals and tangents, one 16-bit uv), the layout [`crate::shaders::vertex_layout`] takes
+//! from the reflection; each object's draw data carries what unpacks them. OBJ files carry one set of
 //! texture coordinates, the lightmap layout: uv1 is `vt` as stored, and the detail coordinates
 //! uv0 are `vt` times the file's `# metres_per_uv` header (the mesh convention of
 //! `downpour-assets`), texture coordinates in metres; a file without the header has uv0 = uv1.
@@ -51,11 +53,14 @@ pub enum AssetError {
 /// One triangle corner as read from a file: position, normal if given, uv0.
 pub type Corner = (Vec3, Option<Vec3>, [f32; 2]);
 
-/// Triangle-list vertices in the surface layout, with their bounds.
-#[derive(Clone, Debug, Default)]
+/// Triangle-list vertices as floats (position, normal, uv0, uv1, tangent), with their bounds
+/// and the ratio of uv0 to uv1; [`VertexPacking`] packs them for the device.
+#[derive(Clone, Debug)]
 pub struct MeshData {
     pub vertices: Vec<f32>,
     pub bounds: (Vec3, Vec3),
+    /// uv0 = uv1 × this: the OBJ's metres per uv.
+    pub detail_scale: f32,
 }
 
 impl MeshData {
@@ -131,7 +136,109 @@ impl MeshData {
                 vertices.extend_from_slice(&[tangent.0[0], tangent.0[1], tangent.0[2], 1.0]);
             }
         }
-        Self { vertices, bounds: (lo, hi) }
+        Self { vertices, bounds: (lo, hi), detail_scale }
+    }
+}
+
+/// How a mesh's vertices are packed into the surface domain's 20-byte vertex
+/// (`downpour_dsl::layout::SURFACE_VERTEX`), and the draw data that unpacks them.
+///
+/// Error bounds, each the half step of its quantisation: a position is within
+/// `size / 65535 / 2` of the float on each axis ([`VertexPacking::position_error`]: 0.35 mm
+/// over the corner's 45 m road), a uv within `range / 65535 / 2`, and a unit normal or tangent
+/// within 1/1023 on each component before the shader normalises it (0.1° at most).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexPacking {
+    pub position_lo: [f32; 3],
+    pub position_size: [f32; 3],
+    pub detail_scale: f32,
+    pub uv_lo: [f32; 2],
+    pub uv_size: [f32; 2],
+}
+
+impl VertexPacking {
+    /// Unpacks to the packed values themselves: for draws that have no mesh.
+    pub const IDENTITY: Self =
+        Self { position_lo: [0.0; 3], position_size: [1.0; 3], detail_scale: 1.0, uv_lo: [0.0; 2], uv_size: [1.0; 2] };
+
+    /// The packing of `data`'s vertices: its bounds and its uv1's.
+    pub fn of(data: &MeshData) -> Self {
+        let (lo, hi) = data.bounds;
+        let mut uv_lo = [f32::MAX; 2];
+        let mut uv_hi = [f32::MIN; 2];
+        for v in data.vertices.chunks_exact(SURFACE_VERTEX_FLOATS) {
+            for k in 0..2 {
+                uv_lo[k] = uv_lo[k].min(v[8 + k]);
+                uv_hi[k] = uv_hi[k].max(v[8 + k]);
+            }
+        }
+        if data.vertices.is_empty() {
+            return Self::IDENTITY;
+        }
+        Self {
+            position_lo: lo.0,
+            position_size: [hi.0[0] - lo.0[0], hi.0[1] - lo.0[1], hi.0[2] - lo.0[2]],
+            detail_scale: data.detail_scale,
+            uv_lo,
+            uv_size: [uv_hi[0] - uv_lo[0], uv_hi[1] - uv_lo[1]],
+        }
+    }
+
+    /// The largest distance of a packed position from its float, per axis, world units of
+    /// the mesh's file.
+    pub fn position_error(&self) -> f32 {
+        self.position_size.iter().fold(0.0f32, |m, &s| m.max(s)) / 65535.0 / 2.0
+    }
+
+    /// `data`'s vertices packed, 20 bytes each.
+    pub fn pack(&self, data: &MeshData) -> Vec<u8> {
+        let unorm16 = |v: f32, lo: f32, size: f32| {
+            if size > 0.0 {
+                (((v - lo) / size).clamp(0.0, 1.0) * 65535.0).round() as u16
+            } else {
+                0
+            }
+        };
+        let unit10 = |v: &[f32], w: u32| {
+            let q = |c: f32| ((c.clamp(-1.0, 1.0) * 0.5 + 0.5) * 1023.0).round() as u32;
+            q(v[0]) | q(v[1]) << 10 | q(v[2]) << 20 | w << 30
+        };
+        let mut out = Vec::with_capacity(data.vertices.len() / SURFACE_VERTEX_FLOATS * 20);
+        for v in data.vertices.chunks_exact(SURFACE_VERTEX_FLOATS) {
+            for ((&p, &lo), &size) in v[..3].iter().zip(&self.position_lo).zip(&self.position_size) {
+                out.extend_from_slice(&unorm16(p, lo, size).to_le_bytes());
+            }
+            out.extend_from_slice(&0u16.to_le_bytes());
+            out.extend_from_slice(&unit10(&v[3..6], 0).to_le_bytes());
+            for k in 0..2 {
+                out.extend_from_slice(&unorm16(v[8 + k], self.uv_lo[k], self.uv_size[k]).to_le_bytes());
+            }
+            out.extend_from_slice(&unit10(&v[10..13], if v[13] < 0.0 { 0 } else { 3 }).to_le_bytes());
+        }
+        out
+    }
+
+    /// What the vertex stage reads back from `bytes` (as [`Self::pack`] wrote them), as the
+    /// float vertices of [`MeshData`]: the generated `main()`'s arithmetic, for tests.
+    pub fn unpack(&self, bytes: &[u8]) -> Vec<f32> {
+        let word = |b: &[u8], at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+        let half = |b: &[u8], at: usize| f32::from(u16::from_le_bytes([b[at], b[at + 1]])) / 65535.0;
+        let unit = |w: u32, k: u32| ((w >> (10 * k)) & 1023) as f32 / 1023.0 * 2.0 - 1.0;
+        let mut out = Vec::with_capacity(bytes.len() / 20 * SURFACE_VERTEX_FLOATS);
+        for b in bytes.chunks_exact(20) {
+            for k in 0..3 {
+                out.push(self.position_lo[k] + half(b, 2 * k) * self.position_size[k]);
+            }
+            let n = word(b, 8);
+            out.extend((0..3).map(|k| unit(n, k)));
+            let uv: Vec<f32> = (0..2).map(|k| self.uv_lo[k] + half(b, 12 + 2 * k) * self.uv_size[k]).collect();
+            out.extend(uv.iter().map(|u| u * self.detail_scale));
+            out.extend_from_slice(&uv);
+            let t = word(b, 16);
+            out.extend((0..3).map(|k| unit(t, k)));
+            out.push(if t >> 30 > 1 { 1.0 } else { -1.0 });
+        }
+        out
     }
 }
 
@@ -284,16 +391,19 @@ pub struct GpuMesh {
     pub buffer: Buffer,
     pub vertex_count: u32,
     pub bounds: (Vec3, Vec3),
+    /// How its vertices are packed: the draw data of every object drawing it unpacks them.
+    pub packing: VertexPacking,
 }
 
 impl GpuMesh {
     // The buffer stays host-visible: scenes are small, and the raw layer has no buffer copy.
     pub fn upload(device: &Device, name: &str, data: &MeshData) -> Result<Self> {
-        let bytes: Vec<u8> = data.vertices.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let packing = VertexPacking::of(data);
+        let bytes = packing.pack(data);
         let desc = BufferDesc::new(bytes.len() as u64, vk::BufferUsageFlags::VERTEX_BUFFER, BufferLocation::Upload);
         let mut buffer = Buffer::new(device, name, desc)?;
         buffer.write(0, &bytes)?;
-        Ok(Self { buffer, vertex_count: data.vertex_count(), bounds: data.bounds })
+        Ok(Self { buffer, vertex_count: data.vertex_count(), bounds: data.bounds, packing })
     }
 }
 
@@ -670,6 +780,51 @@ fn read_source(name: &str, search: &[(PathBuf, PathBuf)]) -> Result<Source, Asse
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every mesh of the ToyShop corner, packed and unpacked as the vertex stage does, is
+    /// within the stated bounds of its floats: positions within `size / 65535 / 2` a side (the
+    /// road, the largest, within half a millimetre), uvs within `range / 65535 / 2`, normals
+    /// and tangents within 1/1023 a component and 0.12° in angle, handedness kept.
+    #[test]
+    fn packed_vertices_stay_within_their_stated_error() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/toyshop/meshes");
+        let mut largest = (0.0f32, String::new());
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let data = MeshData::load_obj(&path).unwrap();
+            let packing = VertexPacking::of(&data);
+            let bytes = packing.pack(&data);
+            assert_eq!(bytes.len(), data.vertex_count() as usize * 20, "20 bytes a vertex");
+            let back = packing.unpack(&bytes);
+            let bound = packing.position_error() * (1.0 + 1e-3) + 1e-6;
+            let uv_bound = |k: usize| packing.uv_size[k] / 65535.0 / 2.0 * (1.0 + 1e-3) + 1e-6;
+            for (v, w) in
+                data.vertices.chunks_exact(SURFACE_VERTEX_FLOATS).zip(back.chunks_exact(SURFACE_VERTEX_FLOATS))
+            {
+                for k in 0..3 {
+                    assert!((v[k] - w[k]).abs() <= bound, "{}: position {k} off by {}", path.display(), v[k] - w[k]);
+                }
+                for k in 0..2 {
+                    assert!((v[8 + k] - w[8 + k]).abs() <= uv_bound(k), "{}: uv off", path.display());
+                    let uv0 = uv_bound(k) * packing.detail_scale + 1e-5;
+                    assert!((v[6 + k] - w[6 + k]).abs() <= uv0, "{}: uv0 off", path.display());
+                }
+                for at in [3, 10] {
+                    let (a, b) = (Vec3::new(v[at], v[at + 1], v[at + 2]), Vec3::new(w[at], w[at + 1], w[at + 2]));
+                    for k in 0..3 {
+                        assert!((a.0[k] - b.0[k]).abs() <= 1.0 / 1023.0 + 1e-6, "{}: unit vector off", path.display());
+                    }
+                    let angle = a.normalize_or(a).dot(b.normalize_or(b)).clamp(-1.0, 1.0).acos().to_degrees();
+                    assert!(angle <= 0.12, "{}: unit vector {angle}° off", path.display());
+                }
+                assert_eq!(v[13].signum(), w[13], "handedness");
+            }
+            if packing.position_error() > largest.0 {
+                largest = (packing.position_error(), path.display().to_string());
+            }
+        }
+        assert!(largest.0 < 0.5e-3, "the largest position error is {} m, of {}", largest.0, largest.1);
+    }
 
     #[test]
     fn rgbs_packs_into_10_10_10_2() {

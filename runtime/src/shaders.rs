@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use downpour_dsl::effect::TargetFormat;
-use downpour_dsl::layout::{BindingKind, Reflection};
+use downpour_dsl::layout::{BindingKind, Reflection, VertexFormat, SURFACE_VERTEX_STRIDE};
 use downpour_dsl::material::Stage;
 use downpour_dsl::pack::{MaterialEntry, Pack, PermutationEntry};
 use downpour_dsl::PermutationKey;
@@ -266,27 +266,27 @@ fn pipeline_layout(device: &Device, reflection: &Reflection, targets: PassTarget
     PipelineLayout::new(device, &descriptor_bindings(reflection, compute), push)
 }
 
-/// The interleaved vertex buffer of a reflection's vertex inputs: attributes in location
-/// order, tightly packed 32-bit floats. [`crate::scene_gpu`] writes meshes in this layout.
+/// The vertex buffer of a reflection's vertex inputs: each attribute in the format and at the
+/// offset the layout gives it (`downpour_dsl::layout::SURFACE_VERTEX`, packed), one stride.
+/// [`crate::scene_gpu::VertexPacking`] writes meshes in this layout.
 pub fn vertex_layout(reflection: &Reflection) -> Option<VertexBufferLayout> {
     if reflection.vertex_inputs.is_empty() {
         return None;
     }
-    let mut inputs: Vec<_> = reflection.vertex_inputs.iter().collect();
-    inputs.sort_by_key(|v| v.location);
-    let mut offset = 0;
-    let mut attributes = Vec::new();
-    for v in inputs {
-        let format = match v.components {
-            1 => vk::Format::R32_SFLOAT,
-            2 => vk::Format::R32G32_SFLOAT,
-            3 => vk::Format::R32G32B32_SFLOAT,
-            _ => vk::Format::R32G32B32A32_SFLOAT,
-        };
-        attributes.push(VertexAttribute { location: v.location, format, offset });
-        offset += 4 * v.components.clamp(1, 4);
-    }
-    Some(VertexBufferLayout { stride: offset, per_instance: false, attributes })
+    let attributes = reflection
+        .vertex_inputs
+        .iter()
+        .map(|v| VertexAttribute {
+            location: v.location,
+            format: match v.format {
+                VertexFormat::Unorm16x4 => vk::Format::R16G16B16A16_UNORM,
+                VertexFormat::Unorm16x2 => vk::Format::R16G16_UNORM,
+                VertexFormat::Unorm10x3x2 => vk::Format::A2B10G10R10_UNORM_PACK32,
+            },
+            offset: v.offset,
+        })
+        .collect();
+    Some(VertexBufferLayout { stride: SURFACE_VERTEX_STRIDE, per_instance: false, attributes })
 }
 
 fn graphics_state(reflection: &Reflection, targets: PassTargets) -> GraphicsState {

@@ -397,6 +397,7 @@ impl Fixtures {
         }
         let rotation = scene_gpu::rotation_pixels(ROTATION_TEXTURE_SIZE);
         let nearest = SamplerDesc::nearest_clamp();
+        let mesh = GpuMesh::upload(device, "sweep cube", &cube())?;
         Ok(Self {
             camera_globals: uniform(device, "sweep frame globals", &frame_data::frame_globals(&inputs, &camera))?,
             shadow_globals: uniform(
@@ -404,10 +405,10 @@ impl Fixtures {
                 "sweep shadow frame globals",
                 &frame_data::frame_globals(&inputs, shadow.as_ref().unwrap_or(&camera)),
             )?,
-            draw_data: uniform(device, "sweep draw data", &frame_data::draw_data(&model, [1.0, 1.0]))?,
+            draw_data: uniform(device, "sweep draw data", &frame_data::draw_data(&model, [1.0, 1.0], &mesh.packing))?,
             zero_uniform: uniform(device, "sweep zero block", &vec![0; BUFFER_BYTES as usize])?,
             zeros: uniform(device, "sweep zeros", &vec![0; (SWEEP_SIZE * SWEEP_SIZE * 16) as usize])?,
-            mesh: GpuMesh::upload(device, "sweep cube", &cube())?,
+            mesh,
             anchor,
             builtins,
             lightmap: scene_gpu::upload_texture(device, "sweep lightmap", &pixel("gray"), TextureEncoding::Rgbs)?,

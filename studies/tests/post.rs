@@ -211,5 +211,6 @@ fn the_post_sections_are_written_with_their_plots() {
         assert!(out.join(png).is_file(), "{png}");
         assert!(md.contains(png), "the markdown shows {png}");
     }
-    assert_eq!(md.matches("\n## ").count() + usize::from(md.starts_with("## ")), 4, "four sections");
+    assert_eq!(md.matches("\n## ").count() + usize::from(md.starts_with("## ")), 5, "five sections");
+    assert!(md.contains("## Post: the HDR target's format against banding"), "the banding section");
 }

@@ -261,6 +261,7 @@ pub fn render_on(
         memory: device.memory_usage(),
         budget_bytes: budget,
         targets: renderer.graph.created_targets().iter().map(|s| s.to_string()).collect(),
+        shared: renderer.graph.shared_targets().into_iter().map(|(a, b)| (a.to_owned(), b.to_owned())).collect(),
         effect_memory: renderer.frame.memory_by_effect(),
         pipelines: renderer.library.pipeline_count(),
         validation_messages: device.validation_messages().len(),

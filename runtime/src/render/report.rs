@@ -51,6 +51,9 @@ pub struct RenderReport {
     pub budget_bytes: u64,
     /// Render targets the frame graph created.
     pub targets: Vec<String>,
+    /// Pairs of targets that share one image (their uses do not overlap): the effects' table
+    /// counts each, the device memory once.
+    pub shared: Vec<(String, String)>,
     /// Device bytes of each effect's render targets, as the frame resolution estimated them
     /// before anything was created (effect name, bytes).
     pub effect_memory: Vec<(String, u64)>,
@@ -132,6 +135,7 @@ impl RenderReport {
                 })).collect::<Vec<_>>(),
             },
             "targets": self.targets,
+            "shared_targets": self.shared.iter().map(|(a, b)| [a, b]).collect::<Vec<_>>(),
             "effect_memory": self.effect_memory.iter().map(|(e, b)| serde_json::json!({ "effect": e, "bytes": b })).collect::<Vec<_>>(),
             "pipelines": self.pipelines,
             "validation_messages": self.validation_messages,
@@ -192,6 +196,13 @@ impl RenderReport {
             }
         }
         s.push_str(&format!("\nRender targets: {}\n", self.targets.join(", ")));
+        if !self.shared.is_empty() {
+            let pairs: Vec<String> = self.shared.iter().map(|(a, b)| format!("{b} (in {a}'s image)")).collect();
+            s.push_str(&format!(
+                "\nSharing an image, their uses apart (the effects' memory counts each, the device's once): {}\n",
+                pairs.join(", ")
+            ));
+        }
         s.push_str(&format!("\nValidation messages: {}\n", self.validation_messages));
         s
     }

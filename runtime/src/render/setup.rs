@@ -24,7 +24,7 @@ use crate::graph::{FrameGraph, GraphBuilder, PassDecl, PassId, TargetDesc, Targe
 use crate::math::{Mat4, Vec3};
 use crate::passes::scene::{self as scene_pass, material_info};
 use crate::passes::{allocate_sets, Bound, Dispatch, Draw, Pairs, Work};
-use crate::scene_gpu::{self, BlockSupport, GpuMesh, MeshData, TextureCache, TextureEncoding};
+use crate::scene_gpu::{self, BlockSupport, GpuMesh, MeshData, TextureCache, TextureEncoding, VertexPacking};
 use crate::shaders::{target_format, PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, Access, Buffer, BufferDesc, DescriptorPool, Device, GpuTimer, Image, PipelineCache, Sampler, SamplerDesc,
@@ -678,7 +678,8 @@ impl<'a> Renderer<'a> {
             let mut param_buffer = ubo(&format!("{} params", object.name), params.len() as u32)?;
             param_buffer.write(0, &params)?;
             let mut draw_buffer = ubo(&format!("{} draw data", object.name), downpour_dsl::layout::DRAW_DATA_SIZE)?;
-            draw_buffer.write(0, &frame_data::draw_data(&models[&o], object.lightning_mix))?;
+            let packing = meshes[object_mesh[&o]].packing;
+            draw_buffer.write(0, &frame_data::draw_data(&models[&o], object.lightning_mix, &packing))?;
             object_buffers.insert(o, (buffers.len(), buffers.len() + 1));
             buffers.push(param_buffer);
             buffers.push(draw_buffer);
@@ -847,7 +848,7 @@ impl<'a> Renderer<'a> {
             work.entry(graph_pass[&p]).or_default().push(Work::Copy { from, to });
         }
         let mut particle_draw = ubo("particle draw data", downpour_dsl::layout::DRAW_DATA_SIZE)?;
-        particle_draw.write(0, &frame_data::draw_data(&Mat4::IDENTITY, [0.0, 0.0]))?;
+        particle_draw.write(0, &frame_data::draw_data(&Mat4::IDENTITY, [0.0, 0.0], &VertexPacking::IDENTITY))?;
         for pl in &planned {
             let fp = &frame.passes[pl.pass];
             let owner = pl.object.map_or(fp.name.clone(), |o| scene.objects[o].name.clone());

@@ -66,6 +66,9 @@ layout(set = 2, binding = 0, std140) uniform DrawData {
     vec4 lightning_mix;      // x, y per-object weight of lightning channels 0 and 1
     vec4 object;             // x ripple scale, y ripple rotation, z puddle influence
     vec4 tint;               // rgb per-object tint, w glow
+    vec4 position_lo;        // xyz the mesh's bounds' low corner: a packed position's 0
+    vec4 position_size;      // xyz the bounds' size: a packed position's 1; w metres per uv
+    vec4 uv_bounds;          // xy the mesh's least uv: a packed uv's 0; zw the range: its 1
 } draw;
 layout(set = 2, binding = 1, std430) readonly buffer Particles { vec4 particle_data[]; };
 

@@ -94,8 +94,9 @@ vec4 fullscreen(FullscreenIn f) {
     vec3 display = tonemap_spline_luminance(c, params.spline_x, params.spline_y);
 #endif
 #if DITHER
-    // Triangular noise one 8-bit step wide, different every frame.
-    uint h = hash_pixel(uvec2(f.pixel), uint(max(frame.time.z, 0.0)));
+    // Triangular noise one 8-bit step wide, fixed per pixel: a frame where nothing moves is
+    // the frame before it, byte for byte, and a smooth region averages the noise over space.
+    uint h = hash_pixel(uvec2(f.pixel), 0u);
     float noise = random01(h) + random01(hash_u32(h)) - 1.0;
     display = dither_srgb8(display, noise);
 #endif

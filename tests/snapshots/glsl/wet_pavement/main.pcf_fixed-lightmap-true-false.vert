@@ -73,6 +73,9 @@ layout(set = 2, binding = 0, std140) uniform DrawData {
     vec4 lightning_mix;      // x, y per-object weight of lightning channels 0 and 1
     vec4 object;             // x ripple scale, y ripple rotation, z puddle influence
     vec4 tint;               // rgb per-object tint, w glow
+    vec4 position_lo;        // xyz the mesh's bounds' low corner: a packed position's 0
+    vec4 position_size;      // xyz the bounds' size: a packed position's 1; w metres per uv
+    vec4 uv_bounds;          // xy the mesh's least uv: a packed uv's 0; zw the range: its 1
 } draw;
 layout(set = 2, binding = 1) uniform sampler2D lightmap;
 layout(set = 2, binding = 2) uniform sampler2D lightning_lightmap;
@@ -116,11 +119,13 @@ struct SurfaceOut {
 };
 
 #if defined(STAGE_VERTEX)
-layout(location = 0) in vec3 in_position;
-layout(location = 1) in vec3 in_normal;
-layout(location = 2) in vec2 in_uv0;
-layout(location = 3) in vec2 in_uv1;
-layout(location = 4) in vec4 in_tangent;
+// The packed vertex, 20 bytes: the position in 16-bit UNORM within the mesh's bounds, normal
+// and tangent in 10-10-10-2 UNORM (the tangent's handedness in the 2 bits), one uv (the
+// lightmap layout) in 16-bit UNORM within the mesh's uv bounds; main() unpacks it.
+layout(location = 0) in vec4 in_position;
+layout(location = 1) in vec4 in_normal;
+layout(location = 2) in vec2 in_uv;
+layout(location = 3) in vec4 in_tangent;
 #endif
 #if defined(STAGE_VERTEX) && PASS != PASS_DEPTH
 layout(location = 0) out vec3 v_world_pos;
@@ -140,7 +145,10 @@ layout(location = 0) out vec4 out_color;
 
 #line 1 "downpour/surface.vert"
 void main() {
-    VertexData v = VertexData(in_position, in_normal, in_uv0, in_uv1, in_tangent);
+    vec2 dp_uv = draw.uv_bounds.xy + in_uv * draw.uv_bounds.zw;
+    VertexData v = VertexData(draw.position_lo.xyz + in_position.xyz * draw.position_size.xyz,
+        in_normal.xyz * 2.0 - 1.0, dp_uv * draw.position_size.w, dp_uv,
+        vec4(in_tangent.xyz * 2.0 - 1.0, in_tangent.w > 0.5 ? 1.0 : -1.0));
     vec4 world = draw.model * vec4(v.position, 1.0);
 #if PASS == PASS_REFLECTION
     // Reflector proxy: mirrored about the reflector plane and stretched vertically so
