@@ -214,3 +214,22 @@ fn the_post_sections_are_written_with_their_plots() {
     assert_eq!(md.matches("\n## ").count() + usize::from(md.starts_with("## ")), 5, "five sections");
     assert!(md.contains("## Post: the HDR target's format against banding"), "the banding section");
 }
+
+/// Banding on the smooth dark gradient of `scenes/test_gradient`, before and after: with the
+/// scene target and its copies in `rgb10a2` the dark part jumps many codes between neighbours
+/// and shows few levels; with the library's half floats it is smooth (measured on lavapipe:
+/// 16 codes and 18 levels before, 3 and 45 after). Rendered on the validating device.
+#[test]
+fn half_floats_keep_a_dark_gradient_smooth_where_ten_bits_band_it() {
+    let options = downpour_runtime::vulkan::DeviceOptions { validate: true, ..Default::default() };
+    let device = Device::new(options).expect("a validating device");
+    let (before, after) =
+        downpour_studies::post::gradient::before_and_after(&device, root()).unwrap_or_else(|e| panic!("{e}"));
+    assert!(device.validation_messages().is_empty(), "{:?}", device.validation_messages());
+    assert!(after.dark_pixels > 2000 && before.dark_pixels > 2000, "too little dark gradient: {before:?} {after:?}");
+    assert!(after.largest_jump <= 3 && after.levels >= 30, "half floats band the gradient: {after:?}");
+    assert!(
+        before.largest_jump >= 2 * after.largest_jump && before.levels * 2 <= after.levels,
+        "10 bits do not band it: {before:?} against {after:?}"
+    );
+}

@@ -33,13 +33,6 @@ pub fn library_pack(dir: &Path) -> Pack {
     build(repo_root().join("materials"), &dir.join("library.pack"))
 }
 
-/// The library with its materials folder replaced by `materials` (a changed copy), as one pack
-/// in `dir`.
-#[allow(dead_code)]
-pub fn pack_of(materials: &Path, dir: &Path) -> Pack {
-    build(materials.to_owned(), &dir.join("changed.pack"))
-}
-
 use std::sync::Arc;
 
 use downpour_dsl::scene::{

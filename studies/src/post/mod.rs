@@ -18,6 +18,7 @@
 pub mod banding;
 pub mod fresnel;
 pub mod glow;
+pub mod gradient;
 pub mod kernel;
 pub mod render;
 pub mod report;

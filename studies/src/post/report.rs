@@ -240,7 +240,8 @@ pub fn write_sections(
     let includes = IncludeLibrary::load(includes, &includes.to_string_lossy()).map_err(ReportError::Shader)?;
     let includes = &includes;
     write_size_section(md, command);
-    write_banding_section(md, command);
+    let gradient = super::gradient::before_and_after(device, root)?;
+    write_banding_section(md, command, &device.info().name, gradient);
     // The kernels are timed on a device of their own, of the same name: on lavapipe, a device
     // that has rendered frames no longer brackets a dispatch with its timestamps (the report's
     // renders, the glow's above and the reflections' before it, come first).
@@ -270,8 +271,14 @@ pub fn write_sections(
     Ok(())
 }
 
-fn write_banding_section(md: &mut String, command: &str) {
+fn write_banding_section(
+    md: &mut String,
+    command: &str,
+    device: &str,
+    (before, after): (super::gradient::GradientBanding, super::gradient::GradientBanding),
+) {
     use super::banding::{self, Format};
+    use super::gradient;
     let _ = writeln!(md, "## Post: the HDR target's format against banding\n");
     let _ = writeln!(
         md,
@@ -322,6 +329,23 @@ fn write_banding_section(md: &mut String, command: &str) {
             plain,
             dithered
         );
+    }
+    let _ = writeln!(
+        md,
+        "\nOn the device: `{}` (a white, dry plane under one dynamic point light, nothing else) rendered on \
+         **{device}** at {}×{} with the library (`rgba16f`) and with a copy of it whose scene target and copies \
+         are `rgb10a2` (`studies/src/post/gradient.rs`); over the frame's dark part (green codes below {}), the \
+         largest jump between horizontal neighbours and the distinct codes shown, the tone map's dither on in \
+         both.\n",
+        gradient::SCENE_FILE,
+        gradient::SIZE[0],
+        gradient::SIZE[1],
+        gradient::DARK,
+    );
+    let _ = writeln!(md, "| HDR target | largest jump (codes) | levels | dark pixels |");
+    let _ = writeln!(md, "|---|---:|---:|---:|");
+    for (name, b) in [("rgb10a2 (before)", before), ("rgba16f (the library)", after)] {
+        let _ = writeln!(md, "| {name} | {} | {} | {} |", b.largest_jump, b.levels, b.dark_pixels);
     }
     let _ = writeln!(
         md,
