@@ -84,6 +84,8 @@ pub struct SceneObject {
     pub lightning_mix: [f32; 2],
     /// `(param, value)` overrides of the material's defaults.
     pub params: Vec<(String, ParamOverride)>,
+    /// Keyframes of its numeric parameters (`[[objects.keys]]`), sorted by time.
+    pub keys: Vec<ObjectKey>,
     /// Whether the object casts shadows into the shadow map.
     pub casts_shadow: bool,
     /// Whether the object is one of the reflectors the wet surfaces mirror (chapter section
@@ -95,6 +97,54 @@ pub struct SceneObject {
     pub span: Range<usize>,
     /// Spans of the object's values, for diagnostics about them.
     pub spans: ObjectSpans,
+}
+
+/// A keyframe of an object's numeric parameters: at `time` they have these values; between two
+/// keys that name a parameter it moves linearly, before its first key and after its last it
+/// holds them, and a parameter no key names keeps its `params` value or the material's default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectKey {
+    pub time: f32,
+    pub params: Vec<(String, ParamOverride)>,
+    /// Where each of `params` is written (`key = value`).
+    pub spans: Vec<Range<usize>>,
+    pub span: Range<usize>,
+}
+
+impl SceneObject {
+    /// The object's parameter overrides at scene time `time`: `params` with each keyframed
+    /// parameter's value at that time in place of (or added to) its own.
+    pub fn params_at(&self, time: f32) -> Vec<(String, ParamOverride)> {
+        let mut out = self.params.clone();
+        let mut names: Vec<&str> = self.keys.iter().flat_map(|k| k.params.iter().map(|(n, _)| n.as_str())).collect();
+        names.sort_unstable();
+        names.dedup();
+        for name in names {
+            let keyed: Vec<(f32, &Vec<f64>)> = self
+                .keys
+                .iter()
+                .filter_map(|k| match k.params.iter().find(|(n, _)| n == name) {
+                    Some((_, ParamOverride::Scalars(v))) => Some((k.time, v)),
+                    _ => None,
+                })
+                .collect();
+            let Some(&(first_time, first)) = keyed.first() else { continue };
+            let value = match keyed.iter().position(|&(t, _)| t > time) {
+                None => keyed[keyed.len() - 1].1.clone(),
+                Some(0) if time <= first_time => first.clone(),
+                Some(i) => {
+                    let ((t0, a), (t1, b)) = (keyed[i - 1], keyed[i]);
+                    let s = f64::from(((time - t0) / (t1 - t0).max(1e-9)).clamp(0.0, 1.0));
+                    a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect()
+                }
+            };
+            match out.iter_mut().find(|(n, _)| n == name) {
+                Some(slot) => slot.1 = ParamOverride::Scalars(value),
+                None => out.push((name.to_owned(), ParamOverride::Scalars(value))),
+            }
+        }
+        out
+    }
 }
 
 /// Where the values of one `[[objects]]` table are in the scene file, so a later check (the

@@ -13,7 +13,8 @@
 //! [[camera.keys]]              # time, position, target
 //! [[objects]]                  # name, mesh, material, features, switchable, position,
 //!                              # rotation, scale, lightmap, lightning_lightmap,
-//!                              # lightning_mix, params, casts_shadow, reflector
+//!                              # lightning_mix, params, keys, casts_shadow, reflector
+//! [[objects.keys]]             # time, and the params it sets (numbers move linearly)
 //! [[lights]]                   # kind, shadow, bake, position, direction, color,
 //!                              # intensity, radius, cone
 //! [lightning]                  # directions, opacity_bias, and [[lightning.keys]]
@@ -680,6 +681,7 @@ impl Cx {
             lightning_lightmap: None,
             lightning_mix: [1.0, 1.0],
             params: Vec::new(),
+            keys: Vec::new(),
             casts_shadow: true,
             reflector: false,
             span: span.clone(),
@@ -722,6 +724,13 @@ impl Cx {
                     self.non_negative::<2>(value, "objects.lightning_mix").map(|v| o.lightning_mix = v).is_some()
                 }
                 "params" => self.param_overrides(value, &mut o.params, &mut spans.params),
+                "keys" => {
+                    let keys = self.array_of_tables(value, "objects.keys", |cx, t, span| cx.object_key(t, span));
+                    let before = self.diags.0.len();
+                    self.check_sorted(keys.iter().map(|k| (k.time, k.span.clone())), "object key");
+                    o.keys = keys;
+                    self.diags.0.len() == before
+                }
                 "casts_shadow" => self.boolean(value, "objects.casts_shadow").map(|b| o.casts_shadow = b).is_some(),
                 "reflector" => self.boolean(value, "objects.reflector").map(|b| o.reflector = b).is_some(),
                 other => {
@@ -856,6 +865,33 @@ impl Cx {
             }
         }
         ok
+    }
+
+    /// An `[[objects.keys]]` table: `time` and the numeric `params` it sets.
+    fn object_key(&mut self, table: &DeTable, span: Range<usize>) -> Option<ObjectKey> {
+        let (mut time, mut params, mut spans, mut ok) = (None, Vec::new(), Vec::new(), true);
+        for (key, value) in table.iter() {
+            match key.get_ref().as_ref() {
+                "time" => time = self.ranged(value, "objects.keys.time", 0.0, f64::INFINITY, false),
+                "params" => ok &= self.param_overrides(value, &mut params, &mut spans),
+                other => self.unknown_key(key, other, "in [[objects.keys]]", &["time", "params"]),
+            }
+        }
+        for ((name, v), s) in params.iter().zip(&spans) {
+            if let ParamOverride::Texture(t) = v {
+                self.error(s.clone(), format!("parameter `{name}` is keyframed with the texture `{t}`")).hint =
+                    Some("keys move numbers between them; set a texture once in the object's `params`".into());
+                ok = false;
+            }
+        }
+        let Some(time) = time else {
+            if !table.contains_key("time") {
+                self.error(span, "an object key needs a `time`").hint =
+                    Some("each [[objects.keys]] gives `time` and the `params` it sets then".into());
+            }
+            return None;
+        };
+        ok.then_some(ObjectKey { time, params, spans, span })
     }
 
     fn light(&mut self, table: &DeTable, span: Range<usize>) -> Option<Light> {
@@ -1152,7 +1188,7 @@ struct PendingUse {
     keys: Vec<(EffectKey, Range<usize>)>,
 }
 
-const OBJECT_KEYS: [&str; 14] = [
+const OBJECT_KEYS: [&str; 15] = [
     "name",
     "mesh",
     "material",
@@ -1165,6 +1201,7 @@ const OBJECT_KEYS: [&str; 14] = [
     "lightning_lightmap",
     "lightning_mix",
     "params",
+    "keys",
     "casts_shadow",
     "reflector",
 ];

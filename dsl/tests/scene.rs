@@ -57,6 +57,19 @@ fn a_scene_using_every_table_parses_to_what_it_says() {
     assert_eq!(&text[ground.span.clone()], "[[objects]]");
     assert_eq!(&text[ground.spans.material.clone()], "\"wet_pavement\"");
 
+    // Keyframed parameters: held before the first key and after the last, linear between, and
+    // the static value where no key names the parameter.
+    assert_eq!(ground.keys.len(), 2);
+    let at = |t: f32, name: &str| match ground.params_at(t).into_iter().find(|(n, _)| n == name) {
+        Some((_, ParamOverride::Scalars(v))) => v,
+        other => panic!("{name} at {t}: {other:?}"),
+    };
+    assert_eq!(at(0.0, "wetness"), [0.2]);
+    assert!((at(1.5, "wetness")[0] - 0.4).abs() < 1e-9);
+    assert_eq!(at(5.0, "wetness"), [0.6]);
+    assert_eq!(at(1.5, "tint"), [0.5, 0.1, 0.1]);
+    assert_eq!(at(1.5, "layers"), [3.0]);
+
     let box_ = &scene.objects[1];
     assert_eq!((box_.rotation, box_.scale, box_.casts_shadow), ([0.0, 45.0, 0.0], [1.0, 1.0, 2.0], true));
 

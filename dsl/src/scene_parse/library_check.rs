@@ -83,6 +83,11 @@ pub fn check_against_library(scene: &Scene, library: &Library) -> Result<(), Dia
         for ((name, value), span) in o.params.iter().zip(&o.spans.params) {
             cx.param_override(scene, material, name, value, span.clone());
         }
+        for key in &o.keys {
+            for ((name, value), span) in key.params.iter().zip(&key.spans) {
+                cx.param_override(scene, material, name, value, span.clone());
+            }
+        }
     }
     if cx.diags.is_empty() {
         Ok(())

@@ -50,6 +50,14 @@ pub(super) struct ParamUpdate {
     pub(super) layout: u32,
 }
 
+/// The parameter block of an object with keyframes (`[[objects.keys]]`), rewritten each frame.
+pub(super) struct ObjectUpdate {
+    pub(super) buffer: usize,
+    pub(super) object: usize,
+    /// Index into the pack's layouts: the material's parameter block.
+    pub(super) layout: u32,
+}
+
 /// Everything a frame records with, kept alive for as long as the render runs.
 pub(super) struct Renderer<'a> {
     pub(super) device: &'a Device,
@@ -72,6 +80,7 @@ pub(super) struct Renderer<'a> {
     /// The draws of each graph pass.
     pub(super) work: HashMap<PassId, Vec<Work>>,
     pub(super) param_updates: Vec<ParamUpdate>,
+    pub(super) object_updates: Vec<ObjectUpdate>,
     pub(super) buffers: Vec<Buffer>,
     pub(super) timer: Option<GpuTimer>,
     pub(super) readback: Buffer,
@@ -660,6 +669,7 @@ impl<'a> Renderer<'a> {
 
         // Per object that draws: its parameter block and draw data, shared by its passes.
         let mut object_buffers: HashMap<usize, (usize, usize)> = HashMap::new();
+        let mut object_updates = Vec::new();
         for &o in &drawn {
             let object = &scene.objects[o];
             // The parameter block is the material's: any of the object's permutations has it.
@@ -677,6 +687,9 @@ impl<'a> Renderer<'a> {
                 })?;
             let mut param_buffer = ubo(&format!("{} params", object.name), params.len() as u32)?;
             param_buffer.write(0, &params)?;
+            if !object.keys.is_empty() {
+                object_updates.push(ObjectUpdate { buffer: buffers.len(), object: o, layout: entry.layout });
+            }
             let mut draw_buffer = ubo(&format!("{} draw data", object.name), downpour_dsl::layout::DRAW_DATA_SIZE)?;
             let packing = meshes[object_mesh[&o]].packing;
             draw_buffer.write(0, &frame_data::draw_data(&models[&o], object.lightning_mix, &packing))?;
@@ -1089,6 +1102,7 @@ impl<'a> Renderer<'a> {
             overhead_size,
             work,
             param_updates,
+            object_updates,
             buffers,
             timer,
             readback,
@@ -1103,8 +1117,20 @@ impl<'a> Renderer<'a> {
         })
     }
 
-    /// Rewrites the parameter blocks of keyframed fullscreen passes for `time`.
+    /// Rewrites the parameter blocks of keyframed fullscreen passes and objects for `time`.
     pub(super) fn update_params(&mut self, time: f32) -> Result<(), RenderError> {
+        for u in &self.object_updates {
+            let object = &self.scene.objects[u.object];
+            let block = &self.library.reflection(u.layout).params;
+            let bytes = frame_data::param_block(block, &object.params_at(time)).map_err(|(param, reason)| {
+                RenderError::Object {
+                    object: object.name.clone(),
+                    span: object.span.clone(),
+                    reason: format!("keyframed parameter `{param}` of `{}` {reason}", object.material),
+                }
+            })?;
+            self.buffers[u.buffer].write(0, &bytes)?;
+        }
         for u in &self.param_updates {
             let overrides = pass_params(&self.frame, u.pass, time);
             let block = &self.library.reflection(u.layout).params;

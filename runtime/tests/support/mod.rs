@@ -63,6 +63,7 @@ pub fn object(name: &str, mesh: &str, material: &str, position: [f32; 3], scale:
         lightning_lightmap: None,
         lightning_mix: [1.0, 1.0],
         params: Vec::new(),
+        keys: Vec::new(),
         casts_shadow: true,
         reflector: false,
         span: 0..0,
