@@ -76,7 +76,8 @@ fn device_failure(e: RuntimeError) -> Failure {
         | RuntimeError::NoDevice
         | RuntimeError::ValidationLayerMissing { .. }
         | RuntimeError::DeviceNotFound { .. }
-        | RuntimeError::MissingFeature { .. } => user(e.to_string()),
+        | RuntimeError::MissingFeature { .. }
+        | RuntimeError::InvalidSpirv { .. } => user(e.to_string()),
         e => Failure::Internal(e.into()),
     }
 }

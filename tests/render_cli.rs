@@ -484,3 +484,40 @@ fn the_corner_at_1080p_holds_under_128_mb() {
     assert!(textures["block_compressed"].as_u64() > Some(0), "no texture is block-compressed: {textures}");
     assert!(bytes < 0.75 * rgba8, "textures take {bytes} bytes, {rgba8} as RGBA8");
 }
+
+/// A pack whose SPIR-V was altered and whose hashes and checksum were recomputed (what a pack
+/// from elsewhere may be) passes `inspect`'s structural checks, but no module reaches the
+/// driver before `spirv-val` has passed it: the render exits 1 naming the pipeline and the
+/// validator's complaint, and writes nothing.
+#[test]
+fn altered_spirv_with_a_recomputed_checksum_is_refused_before_the_driver_sees_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let pack_path = plane_pack(dir.path());
+    let mut pack = downpour_dsl::pack::Pack::read(Path::new(&pack_path)).unwrap();
+    // Every module's first OpTypeFloat (opcode 22) becomes a 33-bit float: structurally sound,
+    // invalid SPIR-V.
+    let mut altered = 0;
+    for (words, hash) in pack.modules.iter_mut().zip(pack.module_hashes.iter_mut()) {
+        let mut at = 5;
+        while at < words.len() {
+            let (count, opcode) = ((words[at] >> 16) as usize, words[at] & 0xffff);
+            if opcode == 22 && count == 3 {
+                words[at + 2] = 33;
+                altered += 1;
+                break;
+            }
+            at += count.max(1);
+        }
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        *hash = *blake3::hash(&bytes).as_bytes();
+    }
+    assert!(altered > 0, "no module declares a float");
+    let bad = dir.path().join("altered.pack");
+    fs::write(&bad, pack.to_bytes()).unwrap();
+    let inspect = Command::new(bin()).arg("inspect").arg(&bad).output().unwrap();
+    assert!(inspect.status.success(), "the altered pack is structurally sound: {}", stderr_of(&inspect));
+    let out = dir.path().join("out");
+    let args =
+        ["scenes/test_plane", "--pack", bad.to_str().unwrap(), "--size", "32x18", "--out", out.to_str().unwrap()];
+    assert_user_error(&render(&args, &[]), &out, &["is not valid: spirv-val", "rebuild it"]);
+}

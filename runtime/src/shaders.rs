@@ -141,12 +141,110 @@ pub struct PipelineLibrary {
     layouts: HashMap<u32, Arc<PipelineLayout>>,
     pipelines: HashMap<PipelineDesc, MaterialPipeline>,
     cache: Option<PipelineCache>,
+    validator: SpirvValidator,
+}
+
+/// The Khronos validator (`spirv-val` of SPIRV-Tools, which the project's setup installs) on
+/// each module of the pack before the driver sees it: a pack whose checksum holds may still
+/// carry altered SPIR-V (a pack made elsewhere, its checksum recomputed), and drivers crash on
+/// invalid code. A module is validated once per library; with a record file, once per machine
+/// (the BLAKE3 hashes of the modules that passed, one a line). Without the tool the pack's
+/// structural check (`downpour_dsl::pack::check_spirv`) is all, and [`Self::tool_missing`] says so.
+#[derive(Default)]
+struct SpirvValidator {
+    passed: std::collections::HashSet<u32>,
+    record: Option<std::path::PathBuf>,
+    known: std::collections::HashSet<String>,
+    tool_missing: bool,
+}
+
+impl SpirvValidator {
+    fn with_record(path: &std::path::Path) -> Self {
+        let known = std::fs::read_to_string(path).map(|t| t.lines().map(str::to_owned).collect()).unwrap_or_default();
+        Self { record: Some(path.to_owned()), known, ..Self::default() }
+    }
+
+    /// Validates module `index` (`words`) for the pipeline `name`.
+    fn check(&mut self, index: u32, words: &[u32], name: &str) -> Result<()> {
+        if self.passed.contains(&index) || self.tool_missing {
+            return Ok(());
+        }
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        let hash = blake3::hash(&bytes).to_hex().to_string();
+        if self.known.contains(&hash) {
+            self.passed.insert(index);
+            return Ok(());
+        }
+        let child = std::process::Command::new("spirv-val")
+            .args(["--target-env", "vulkan1.2", "-"])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn();
+        let mut child = match child {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                self.tool_missing = true;
+                return Ok(());
+            }
+            Err(e) => return Err(RuntimeError::Io { path: "spirv-val".into(), source: e }),
+        };
+        if let Some(mut stdin) = child.stdin.take() {
+            use std::io::Write as _;
+            // A validator that exits early closes the pipe: its verdict below is what counts.
+            let _ = stdin.write_all(&bytes);
+        }
+        let out = child.wait_with_output().map_err(|source| RuntimeError::Io { path: "spirv-val".into(), source })?;
+        if !out.status.success() {
+            let text = String::from_utf8_lossy(&out.stderr);
+            let first: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).take(2).collect();
+            return Err(RuntimeError::InvalidSpirv {
+                name: name.to_owned(),
+                reason: format!(
+                    "spirv-val: {} (the pack was altered or not made by this downpour; rebuild it)",
+                    first.join(" ")
+                ),
+            });
+        }
+        self.passed.insert(index);
+        if let Some(path) = &self.record {
+            // Best effort: a record that cannot be written costs a validation next time.
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+                use std::io::Write as _;
+                let _ = writeln!(f, "{hash}");
+            }
+            self.known.insert(hash);
+        }
+        Ok(())
+    }
 }
 
 impl PipelineLibrary {
     pub fn new(pack: Arc<Pack>, cache: Option<PipelineCache>) -> Self {
         let by_key = pack.manifest.permutations.iter().enumerate().map(|(i, p)| (p.key, i)).collect();
-        Self { pack, by_key, layouts: HashMap::new(), pipelines: HashMap::new(), cache }
+        Self {
+            pack,
+            by_key,
+            layouts: HashMap::new(),
+            pipelines: HashMap::new(),
+            cache,
+            validator: SpirvValidator::default(),
+        }
+    }
+
+    /// Keeps the hashes of the modules `spirv-val` passed in `path`, so that a later library
+    /// on this machine does not validate them again.
+    pub fn with_validation_record(mut self, path: &std::path::Path) -> Self {
+        self.validator = SpirvValidator::with_record(path);
+        self
+    }
+
+    /// Whether `spirv-val` could not be run, so modules had the pack's structural check alone.
+    pub fn tool_missing(&self) -> bool {
+        self.validator.tool_missing
     }
 
     pub fn pack(&self) -> &Pack {
@@ -227,6 +325,9 @@ impl PipelineLibrary {
                 })
         };
         let name = format!("{}/{} {}", entry.material, entry.pass, entry.key);
+        for s in &entry.stages {
+            self.validator.check(s.module, &pack.modules[s.module as usize], &name)?;
+        }
         let cache = self.cache.as_ref();
         let pipeline = match desc.targets {
             PassTargets::Compute => Pipeline::compute(device, &name, module(Stage::Compute)?, &layout, cache)?,

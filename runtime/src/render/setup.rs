@@ -269,6 +269,10 @@ impl<'a> Renderer<'a> {
             None => None,
         };
         let mut library = PipelineLibrary::new(Arc::clone(&pack), cache);
+        // The modules spirv-val passed are recorded beside the pipeline cache.
+        if let Some(path) = &options.pipeline_cache {
+            library = library.with_validation_record(&path.with_file_name("spirv-validated.txt"));
+        }
 
         // Permutations first: a scene the pack cannot draw fails before anything is loaded.
         let shadow_lights = scene.lights.iter().filter(|l| l.casts_shadow).count();
