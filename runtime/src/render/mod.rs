@@ -264,6 +264,7 @@ pub fn render_on(
         shared: renderer.graph.shared_targets().into_iter().map(|(a, b)| (a.to_owned(), b.to_owned())).collect(),
         effect_memory: renderer.frame.memory_by_effect(),
         pipelines: renderer.library.pipeline_count(),
+        spirv_validated: !renderer.library.tool_missing(),
         validation_messages: device.validation_messages().len(),
         validation: device.validation_messages().iter().take(8).map(|m| m.to_string()).collect(),
         files,

@@ -58,6 +58,9 @@ pub struct RenderReport {
     /// before anything was created (effect name, bytes).
     pub effect_memory: Vec<(String, u64)>,
     pub pipelines: usize,
+    /// Whether `spirv-val` checked the pipelines' modules (false: not found, structural checks
+    /// alone).
+    pub spirv_validated: bool,
     pub validation_messages: usize,
     /// The first few of them, as the layer wrote them.
     pub validation: Vec<String>,
@@ -85,9 +88,14 @@ impl RenderReport {
 
     /// Every warning of the effects' checks, as `effect: warning`.
     pub fn warnings(&self) -> Vec<String> {
+        let unvalidated = (!self.spirv_validated).then(|| {
+            "spirv-val was not found (Debian's spirv-tools): the pack's modules had its structural checks alone"
+                .to_owned()
+        });
         self.effects
             .iter()
             .flat_map(|e| e.checks.iter().flat_map(move |c| c.warnings.iter().map(move |w| format!("{}: {w}", e.name))))
+            .chain(unvalidated)
             .collect()
     }
 
@@ -138,6 +146,7 @@ impl RenderReport {
             "shared_targets": self.shared.iter().map(|(a, b)| [a, b]).collect::<Vec<_>>(),
             "effect_memory": self.effect_memory.iter().map(|(e, b)| serde_json::json!({ "effect": e, "bytes": b })).collect::<Vec<_>>(),
             "pipelines": self.pipelines,
+            "spirv_validated": self.spirv_validated,
             "validation_messages": self.validation_messages,
             "effects": self.effects.iter().map(|e| serde_json::json!({
                 "name": e.name,
@@ -166,6 +175,9 @@ impl RenderReport {
         }
         s.push_str(&format!("| **total** | {:.3} | | |\n\n", self.gpu_ms_total()));
         s.push_str(&format!("CPU per frame (median): {:.3} ms\n\n", self.cpu_ms_median()));
+        if !self.spirv_validated {
+            s.push_str("SPIR-V: `spirv-val` was not found; the pack's modules had its structural checks alone.\n\n");
+        }
         s.push_str("| memory | MiB |\n|---|---:|\n");
         for (what, bytes) in [
             ("render targets", self.memory.render_targets),
