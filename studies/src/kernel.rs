@@ -7,7 +7,10 @@ use downpour_dsl::compile::compile_glsl;
 use downpour_dsl::includes::IncludeLibrary;
 use downpour_dsl::material::Stage;
 use downpour_dsl::Diagnostics;
-use downpour_runtime::vulkan::{vk, Access, Device, GpuTimer, Pipeline, PipelineLayout, RuntimeError};
+use downpour_runtime::vulkan::{
+    vk, Access, DescriptorBindingDesc, DescriptorKind, Device, GpuTimer, Pipeline, PipelineLayout, RuntimeError,
+    ShaderStages,
+};
 
 /// `source` (a compute shader that `#include`s library modules) compiled to SPIR-V, with the
 /// modules `roots` reach available to its includes.
@@ -20,6 +23,18 @@ pub fn compile_kernel(source: &str, includes: &IncludeLibrary, roots: &[&str]) -
         .map(|m| Included { name: m.name.clone(), text: m.file.text.clone(), functions_kept: 0, functions_total: 0 })
         .collect();
     compile_glsl(source, Stage::Compute, includes, &modules, &[])
+}
+
+/// The layout every study kernel has: storage buffers at set 0, bindings 0 (inputs) and 1
+/// (outputs), and `push_bytes` of push constants.
+pub fn two_buffer_layout(device: &Device, push_bytes: u32) -> Result<PipelineLayout, RuntimeError> {
+    let binding = |binding| DescriptorBindingDesc {
+        set: 0,
+        binding,
+        kind: DescriptorKind::StorageBuffer,
+        stages: ShaderStages::COMPUTE,
+    };
+    PipelineLayout::new(device, &[binding(0), binding(1)], push_bytes)
 }
 
 /// One dispatch of a study kernel.

@@ -10,11 +10,11 @@
 //! and subtracts the baseline's chain: the function's own cost, not the loop's. Timing the
 //! baseline against itself ([`Function::Baseline`]) gives the measurement's resolution.
 
-use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
+use crate::kernel::{compile_kernel, timed_dispatch, two_buffer_layout, Dispatch};
 use downpour_dsl::includes::IncludeLibrary;
 use downpour_runtime::vulkan::{
-    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
-    DescriptorWrite, Device, GpuTimer, Pipeline, PipelineLayout, RuntimeError, ShaderStages,
+    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorPool, DescriptorWrite, Device, GpuTimer, Pipeline,
+    PipelineLayout, RuntimeError,
 };
 
 use crate::rain::KernelError;
@@ -143,13 +143,7 @@ pub struct ScalarKernel {
 impl ScalarKernel {
     /// Compiles the kernel of every [`Function`] against `includes` (the library's `includes/`).
     pub fn new(device: &Device, includes: &IncludeLibrary) -> Result<Self, KernelError> {
-        let binding = |binding| DescriptorBindingDesc {
-            set: 0,
-            binding,
-            kind: DescriptorKind::StorageBuffer,
-            stages: ShaderStages::COMPUTE,
-        };
-        let layout = PipelineLayout::new(device, &[binding(0), binding(1)], 64)?;
+        let layout = two_buffer_layout(device, 64)?;
         let mut pipelines = Vec::new();
         for function in 0..6 {
             let source = format!("#version 450\n#define FUNCTION {function}\n{SOURCE}");

@@ -11,12 +11,12 @@
 //! (the error study); [`FallKernel::ns_per_update`] keeps only the last and times the dispatch
 //! with timestamps (the cost).
 
-use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
+use crate::kernel::{compile_kernel, timed_dispatch, two_buffer_layout, Dispatch};
 use downpour_dsl::includes::IncludeLibrary;
 use downpour_dsl::Diagnostics;
 use downpour_runtime::vulkan::{
-    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool,
-    DescriptorWrite, Device, GpuTimer, Pipeline, PipelineLayout, RuntimeError, ShaderStages,
+    write_descriptor_set, Access, Buffer, BufferDesc, DescriptorPool, DescriptorWrite, Device, GpuTimer, Pipeline,
+    PipelineLayout, RuntimeError,
 };
 
 use super::fall::{median, FallCase, FallMethod, Trajectory};
@@ -103,13 +103,7 @@ impl FallKernel {
     /// Compiles the kernel against `includes` (the library's `includes/` folder, loaded).
     pub fn new(device: &Device, includes: &IncludeLibrary) -> Result<Self, KernelError> {
         let spirv = compile_kernel(SOURCE, includes, &["particles"]).map_err(KernelError::Shader)?;
-        let binding = |binding| DescriptorBindingDesc {
-            set: 0,
-            binding,
-            kind: DescriptorKind::StorageBuffer,
-            stages: ShaderStages::COMPUTE,
-        };
-        let layout = PipelineLayout::new(device, &[binding(0), binding(1)], 16)?;
+        let layout = two_buffer_layout(device, 16)?;
         let pipeline = Pipeline::compute(device, "drop fall", &spirv, &layout, None)?;
         Ok(Self { layout, pipeline, timer: GpuTimer::new(device, 1).ok() })
     }

@@ -10,11 +10,10 @@
 use downpour_dsl::includes::IncludeLibrary;
 use downpour_runtime::vulkan::Buffer;
 use downpour_runtime::vulkan::{
-    write_descriptor_set, Access, BufferDesc, DescriptorBindingDesc, DescriptorKind, DescriptorPool, DescriptorWrite,
-    Device, Pipeline, PipelineLayout, RuntimeError, ShaderStages,
+    write_descriptor_set, Access, BufferDesc, DescriptorPool, DescriptorWrite, Device, Pipeline, RuntimeError,
 };
 
-use crate::kernel::{compile_kernel, timed_dispatch, Dispatch};
+use crate::kernel::{compile_kernel, timed_dispatch, two_buffer_layout, Dispatch};
 use crate::rain::KernelError;
 
 const SOURCE: &str = r#"#version 450
@@ -54,13 +53,7 @@ pub fn normal_from_map_on_device(
         reason: format!("{} inputs do not fit one dispatch", inputs.len()),
     })?;
     let spirv = compile_kernel(SOURCE, includes, &["normal_map"]).map_err(KernelError::Shader)?;
-    let binding = |binding| DescriptorBindingDesc {
-        set: 0,
-        binding,
-        kind: DescriptorKind::StorageBuffer,
-        stages: ShaderStages::COMPUTE,
-    };
-    let layout = PipelineLayout::new(device, &[binding(0), binding(1)], 16)?;
+    let layout = two_buffer_layout(device, 16)?;
     let pipeline = Pipeline::compute(device, "normal_from_map", &spirv, &layout, None)?;
     let bytes: Vec<u8> = inputs.iter().flat_map(|(t, s)| [t[0], t[1], t[2], *s]).flat_map(f32::to_le_bytes).collect();
     let size = (bytes.len() as u64).max(16);
