@@ -314,6 +314,7 @@ fn malformed_meshes_and_huge_textures_fail_the_render() {
     for (case, line) in [
         ("face_of_two_corners", "bad.obj: line 6: a face needs at least three corners, this one has 2"),
         ("vertex_not_finite", "bad.obj: line 3: vertex x is `inf`, not a finite number"),
+        ("metres_per_uv_negative", "bad.obj: line 2: metres_per_uv must be a positive number of metres, not `-2.5`"),
         ("texture_too_large", "huge.png: 100000x100000 texels, larger than 8192 on a side, the largest texture"),
         (
             "two_objects",
