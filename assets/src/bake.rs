@@ -145,39 +145,32 @@ fn load_world_meshes(scene: &Scene) -> Result<Vec<WorldMesh>, Diagnostics> {
                 continue;
             }
         };
-        let opts = tobj::LoadOptions { single_index: true, triangulate: true, ..Default::default() };
-        let models = match tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| Ok(Default::default())) {
-            Ok((models, _)) => models,
+        // The renderer's reader: a file it would refuse is refused here, at the same line.
+        let mesh = match downpour_dsl::mesh::parse_obj(&text) {
+            Ok(mesh) => mesh,
             Err(e) => {
-                diags.push(fail(format!(
-                    "object `{}`: mesh `{}` is not a valid OBJ file: {e}",
-                    o.name,
-                    o.mesh.display()
-                )));
+                diags.push(fail(format!("object `{}`: mesh `{}`: {e}", o.name, o.mesh.display())));
                 continue;
             }
         };
         let mut local =
             WorldMesh { positions: vec![], normals: vec![], uvs: vec![], triangles: vec![], lightmap_size: 0 };
-        for m in &models {
-            let m = &m.mesh;
-            let base = local.positions.len() as u32;
-            let n = m.positions.len() / 3;
-            if m.texcoords.len() != 2 * n || m.normals.len() != 3 * n {
-                diags.push(fail(format!(
-                    "object `{}`: mesh `{}` needs a normal and a lightmap UV (`vt`) on every vertex",
-                    o.name,
-                    o.mesh.display()
-                )));
-                break;
-            }
-            for k in 0..n {
-                local.positions.push([m.positions[3 * k], m.positions[3 * k + 1], m.positions[3 * k + 2]]);
-                local.normals.push([m.normals[3 * k], m.normals[3 * k + 1], m.normals[3 * k + 2]]);
-                local.uvs.push([m.texcoords[2 * k], m.texcoords[2 * k + 1]]);
-            }
-            local.triangles.extend(m.indices.chunks_exact(3).map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        let Some(corners) =
+            mesh.triangles.iter().flatten().map(|&(p, n, uv)| Some((p, n?, uv?))).collect::<Option<Vec<_>>>()
+        else {
+            diags.push(fail(format!(
+                "object `{}`: mesh `{}` needs a normal and a lightmap UV (`vt`) on every vertex",
+                o.name,
+                o.mesh.display()
+            )));
+            continue;
+        };
+        for (p, n, uv) in corners {
+            local.positions.push(p);
+            local.normals.push(n);
+            local.uvs.push(uv);
         }
+        local.triangles = (0..mesh.triangles.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
         let transform = Transform::new(o.position, o.rotation, o.scale);
         for p in &mut local.positions {
             *p = transform.point(*p);

@@ -163,3 +163,27 @@ fn rgbs_uses_the_two_bit_scales_of_hdr_glsl_and_round_trips() {
         }
     }
 }
+
+/// The baker reads meshes with the renderer's reader: every mesh of the render's bad-asset
+/// corpus (`tests/render_bad_assets/`) is refused by the bake too, at the same line with the
+/// same words, instead of being baked from what tobj made of it.
+#[test]
+fn the_bake_refuses_the_meshes_the_renderer_refuses() {
+    let corpus = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/render_bad_assets");
+    for (case, why) in [
+        ("face_of_two_corners", "line 6: a face needs at least three corners, this one has 2"),
+        ("vertex_not_finite", "line 3: vertex x is `inf`, not a finite number"),
+        ("metres_per_uv_negative", "line 2: metres_per_uv must be a positive number of metres, not `-2.5`"),
+        ("two_objects", "line 9: a second object `right` (the first, `left`, is at line 2)"),
+        ("material_library", "line 2: `mtllib`: an object's material comes from the scene's `material` key"),
+        ("inside_out", "2 of 2 triangles wind against their normals"),
+        ("closed_inside_out", "the closed mesh encloses a negative volume (-8.000e0 cubic units)"),
+    ] {
+        let scene = load_scene(&corpus.join(case).join("scene.toml")).unwrap_or_else(|d| panic!("{case}: {d}"));
+        let Err(diags) = bake_objects(&scene, &BakeOptions { threads: Some(1), ao_rays: 1 }) else {
+            panic!("{case}: the bake took a mesh the renderer refuses")
+        };
+        let text = diags.to_string();
+        assert!(text.contains(&format!("bad.obj`: {why}")), "{case}: {text}");
+    }
+}

@@ -30,6 +30,7 @@ pub mod key;
 pub mod layout;
 pub mod limits;
 pub mod material;
+pub mod mesh;
 pub mod narrow;
 pub mod pack;
 pub mod parse;

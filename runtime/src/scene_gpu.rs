@@ -1,4 +1,4 @@
-//! Scene resources on the device: meshes from OBJ files (via `tobj`), textures from PNG (via
+//! Scene resources on the device: meshes from OBJ files (read by `downpour_dsl::mesh`), textures from PNG (via
 //! `png`) with the built-ins materials name (`black`, `white`, `gray`, `flat_normal`), mip
 //! chains, RGBS lightmaps packed into 10-10-10-2 texels as the chapter stores them, and the
 //! small fixed textures every frame binds (PCF rotations, the stand-in shadow map of a scene
@@ -68,47 +68,21 @@ impl MeshData {
         (self.vertices.len() / SURFACE_VERTEX_FLOATS) as u32
     }
 
-    /// Reads an OBJ file, triangulated: one scene object with one material. Errors, not dropped
-    /// or drawn: at their line, a face of fewer than three corners, a vertex that is not finite,
-    /// a second object or group, a `mtllib` or `usemtl`; for the file, a mesh that is inside out
-    /// (see [`inside_out`]).
+    /// Reads an OBJ file through [`downpour_dsl::mesh::parse_obj`], whose errors (at their
+    /// line where one is to blame) it passes on.
     pub fn load_obj(path: &Path) -> Result<Self, AssetError> {
         let bad = |reason: String| AssetError::Mesh { path: path.to_owned(), reason };
         let text = downpour_dsl::files::read_regular(path, downpour_dsl::files::MAX_MESH_BYTES)
             .map_err(|e| bad(e.to_string()))?;
-        let text = String::from_utf8_lossy(&text);
-        check_obj_lines(&text).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
-        let detail_scale = metres_per_uv(&text).map_err(|(line, why)| bad(format!("line {line}: {why}")))?;
-        let options = tobj::LoadOptions { triangulate: true, single_index: true, ..tobj::LoadOptions::default() };
-        let (models, _) = tobj::load_obj(path, &options).map_err(|e| bad(e.to_string()))?;
-        let mut triangles = Vec::new();
-        for model in &models {
-            let m = &model.mesh;
-            let position = |i: usize| Vec3::new(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]);
-            for tri in m.indices.chunks_exact(3) {
-                let corner = |k: usize| {
-                    let i = tri[k] as usize;
-                    let normal = (m.normals.len() >= 3 * (i + 1))
-                        .then(|| Vec3::new(m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]));
-                    // As stored: `vt` runs v downwards like the lightmap's PNG rows (the baker's
-                    // convention) and like Vulkan's texture coordinates.
-                    let uv = if m.texcoords.len() >= 2 * (i + 1) {
-                        [m.texcoords[2 * i], m.texcoords[2 * i + 1]]
-                    } else {
-                        [0.0, 0.0]
-                    };
-                    (position(i), normal, uv)
-                };
-                triangles.push([corner(0), corner(1), corner(2)]);
-            }
-        }
-        if triangles.is_empty() {
-            return Err(bad("has no triangles".to_owned()));
-        }
-        if let Some(why) = inside_out(&triangles) {
-            return Err(bad(why));
-        }
-        Ok(Self::from_triangles(&triangles, detail_scale))
+        Self::parse_obj(&String::from_utf8_lossy(&text)).map_err(|e| bad(e.to_string()))
+    }
+
+    /// The vertex stream of an OBJ file's text.
+    pub fn parse_obj(text: &str) -> Result<Self, downpour_dsl::mesh::ObjError> {
+        let mesh = downpour_dsl::mesh::parse_obj(text)?;
+        let corner = |(p, n, uv): downpour_dsl::mesh::Corner| (Vec3(p), n.map(Vec3), uv.unwrap_or([0.0, 0.0]));
+        let triangles: Vec<[Corner; 3]> = mesh.triangles.into_iter().map(|t| t.map(corner)).collect();
+        Ok(Self::from_triangles(&triangles, mesh.metres_per_uv))
     }
 
     /// Builds the vertex stream; missing normals become face normals, tangents follow uv0.
@@ -241,150 +215,6 @@ impl VertexPacking {
         out
     }
 }
-
-/// The scale from an OBJ file's `vt` to its detail coordinates: the `# metres_per_uv X` header
-/// line, or 1 without one. A value that is not a positive finite number is an error at its line.
-fn metres_per_uv(text: &str) -> Result<f32, (usize, String)> {
-    for (n, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        if words.next() == Some("#") && words.next() == Some("metres_per_uv") {
-            let value = words.next().unwrap_or("");
-            return match value.parse::<f32>() {
-                Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-                _ => Err((n + 1, format!("metres_per_uv must be a positive number of metres, not `{value}`"))),
-            };
-        }
-    }
-    Ok(1.0)
-}
-
-/// The OBJ statements tobj would silently drop, pass on or merge: faces (`f`) of fewer than
-/// three corners; vertices (`v`) with a coordinate that is not a finite number; a second object
-/// (`o`) or group (`g`) with faces, which would merge into the first under its one material;
-/// `mtllib` and `usemtl`, since materials come from the scene. The first, as (1-based line,
-/// reason).
-fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
-    // The object or group faces go to (its name, the line naming it), and the first that had faces.
-    let mut current: (Option<String>, usize) = (None, 0);
-    let mut first: Option<(Option<String>, usize)> = None;
-    let quoted = |name: &Option<String>| name.as_ref().map_or_else(|| "unnamed".to_owned(), |n| format!("`{n}`"));
-    for (n, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        let keyword = words.next();
-        let args = words.take_while(|w| !w.starts_with('#'));
-        match keyword {
-            Some("f") => {
-                let corners = args.count();
-                if corners < 3 {
-                    return Err((n + 1, format!("a face needs at least three corners, this one has {corners}")));
-                }
-                match &first {
-                    // Faces before any `o` or `g` are an unnamed object starting at the first.
-                    None if current.1 == 0 => first = Some((None, n + 1)),
-                    None => first = Some(current.clone()),
-                    Some((name, at)) if *name != current.0 => {
-                        return Err((
-                            current.1,
-                            format!(
-                                "a second object {} (the first, {}, is at line {at}): one OBJ file is one \
-                                 scene object with one material; split the file, one object per file",
-                                quoted(&current.0),
-                                quoted(name),
-                            ),
-                        ));
-                    }
-                    Some(_) => {}
-                }
-            }
-            Some("v") => {
-                for (axis, w) in ["x", "y", "z"].iter().zip(args) {
-                    if !w.parse::<f32>().is_ok_and(f32::is_finite) {
-                        return Err((n + 1, format!("vertex {axis} is `{w}`, not a finite number")));
-                    }
-                }
-            }
-            Some("o" | "g") => {
-                let name = args.collect::<Vec<_>>().join(" ");
-                current = ((!name.is_empty()).then_some(name), n + 1);
-            }
-            Some(keyword @ ("mtllib" | "usemtl")) => {
-                return Err((
-                    n + 1,
-                    format!(
-                        "`{keyword}`: an object's material comes from the scene's `material` key, not from \
-                         .mtl files; remove the line"
-                    ),
-                ));
-            }
-            _ => {}
-        }
-    }
-    Ok(())
-}
-
-/// Why a mesh is inside out, if it is: seen from where its normals point, its faces should wind
-/// counter-clockwise, the pipelines' front face.
-///
-/// Triangles with normals are counted against them: a triangle winds against its normals when
-/// its geometric normal (`e1 × e2`) and the mean of its corner normals are more than 90° apart.
-/// Most of them (over half) winding against is an error; a few are allowed (seams, thin
-/// shells). A triangle whose normals lie within [`EDGE_ON`] of its plane says nothing about its
-/// winding and is not counted: the rain halo's fins carry their direction there, not a facing.
-///
-/// A mesh without normals is lit by its face normals, so its winding is its facing: closed
-/// (every edge shared by two triangles that run it in opposite directions, corners welded by
-/// position), it is inside out when the volume it encloses is negative. An open one has no
-/// inside to check.
-fn inside_out(triangles: &[[Corner; 3]]) -> Option<String> {
-    let (mut against, mut counted) = (0usize, 0usize);
-    for &[(p0, n0, _), (p1, n1, _), (p2, n2, _)] in triangles {
-        let (Some(n0), Some(n1), Some(n2)) = (n0, n1, n2) else { continue };
-        let zero = Vec3::new(0.0, 0.0, 0.0);
-        let face = (p1 - p0).cross(p2 - p0).normalize_or(zero);
-        let normal = (n0.normalize_or(zero) + n1.normalize_or(zero) + n2.normalize_or(zero)).normalize_or(zero);
-        let cos = face.dot(normal);
-        // Degenerate triangles and cancelling normals give 0 here, edge-on like the fins.
-        if cos.abs() >= EDGE_ON {
-            counted += 1;
-            against += usize::from(cos < 0.0);
-        }
-    }
-    if counted > 0 {
-        return (2 * against > counted).then(|| {
-            format!(
-                "{against} of {counted} triangles wind against their normals (clockwise seen from where \
-                 the normals point): the mesh is inside out; flip the face winding or the normals"
-            )
-        });
-    }
-    if triangles.iter().flatten().any(|c| c.1.is_some()) {
-        return None;
-    }
-    // Without normals: each directed edge of welded corners must appear once, its reverse once.
-    let key = |p: Vec3| p.0.map(f32::to_bits);
-    let mut edges: HashMap<([u32; 3], [u32; 3]), u32> = HashMap::new();
-    let mut volume = 0.0f64;
-    for tri in triangles {
-        for k in 0..3 {
-            *edges.entry((key(tri[k].0), key(tri[(k + 1) % 3].0))).or_default() += 1;
-        }
-        let [a, b, c] = tri.map(|corner| corner.0 .0.map(f64::from));
-        let cross = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-        volume += (cross[0] * c[0] + cross[1] * c[1] + cross[2] * c[2]) / 6.0;
-    }
-    let closed = edges.iter().all(|(&(a, b), &count)| count == 1 && edges.get(&(b, a)) == Some(&1));
-    (closed && volume < 0.0).then(|| {
-        format!(
-            "the closed mesh encloses a negative volume ({volume:.3e} cubic units): its {} triangles wind \
-             clockwise seen from outside, the mesh is inside out; flip the face winding",
-            triangles.len()
-        )
-    })
-}
-
-/// |cos| of the angle between a triangle's geometric normal and its corner normals below which
-/// the normals lie in its plane (within about 6°) and say nothing about its winding.
-const EDGE_ON: f32 = 0.1;
 
 /// A mesh's vertex buffer on the device.
 pub struct GpuMesh {
@@ -833,48 +663,6 @@ mod tests {
         assert_eq!((word >> 10) & 1023, 0);
         assert_eq!((word >> 20) & 1023, 514);
         assert_eq!(word >> 30, 3);
-    }
-
-    #[test]
-    fn one_object_per_file_and_no_material_libraries() {
-        let square = "v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 2 3\n";
-        assert_eq!(check_obj_lines(&format!("g default\no a\n{square}g a\n{square}")), Ok(()));
-        let err = check_obj_lines(&format!("{square}o b\n{square}")).unwrap_err();
-        assert_eq!(err.0, 5);
-        assert!(err.1.contains("a second object `b` (the first, unnamed, is at line 4)"), "{}", err.1);
-        let err = check_obj_lines(&format!("o a\n{square}g b c # two groups\n{square}")).unwrap_err();
-        assert_eq!(err.0, 6);
-        assert!(err.1.contains("a second object `b c` (the first, `a`, is at line 1)"), "{}", err.1);
-        let err = check_obj_lines(&format!("{square}usemtl red\n")).unwrap_err();
-        assert_eq!(err.0, 5);
-        assert!(err.1.starts_with("`usemtl`"), "{}", err.1);
-    }
-
-    #[test]
-    fn winding_against_normals_or_a_negative_volume_is_inside_out() {
-        let up = Some(Vec3::new(0.0, 1.0, 0.0));
-        let corner = |x: f32, z: f32, n: Option<Vec3>| (Vec3::new(x, 0.0, z), n, [0.0, 0.0]);
-        // Counter-clockwise seen from +y, and its mirror.
-        let front = [corner(0.0, 0.0, up), corner(0.0, 1.0, up), corner(1.0, 0.0, up)];
-        let back = [front[0], front[2], front[1]];
-        assert_eq!(inside_out(&[front, front, back]), None);
-        let why = inside_out(&[front, back, back]).unwrap();
-        assert!(why.starts_with("2 of 3 triangles wind against their normals"), "{why}");
-        // Normals in the triangle's plane, as the rain halo's fins carry, count for neither side.
-        let side = Some(Vec3::new(1.0, 0.0, 0.0));
-        let fin = [corner(0.0, 0.0, side), corner(1.0, 0.0, side), corner(0.0, 1.0, side)];
-        assert!(inside_out(&[back, fin, fin]).unwrap().starts_with("1 of 1 triangles"));
-        assert_eq!(inside_out(&[fin, fin]), None);
-        // A tetrahedron without normals, wound outwards, then inwards; open, it is not judged.
-        let p =
-            [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0)];
-        let tri =
-            |a: usize, b: usize, c: usize| [(p[a], None, [0.0; 2]), (p[b], None, [0.0; 2]), (p[c], None, [0.0; 2])];
-        let outwards = [tri(0, 2, 1), tri(0, 1, 3), tri(0, 3, 2), tri(1, 2, 3)];
-        assert_eq!(inside_out(&outwards), None);
-        let inwards = outwards.map(|[a, b, c]| [a, c, b]);
-        assert!(inside_out(&inwards).unwrap().contains("negative volume"));
-        assert_eq!(inside_out(&inwards[..3]), None);
     }
 
     #[test]
