@@ -124,6 +124,12 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
             }
         }
     }
+    let entry_block = if domain == Domain::Compute { compute.as_ref() } else { fragment.as_ref() };
+    if let Some(block) = entry_block {
+        if let Some(d) = missing_entry_point(&file, domain, block) {
+            cx.diags.push(d);
+        }
+    }
     for p in &param_list {
         if matches!(p.ty, ParamType::Image2d { .. } | ParamType::Buffer { .. }) && domain != Domain::Compute {
             cx.diags.push(Diagnostic::at(
@@ -155,6 +161,103 @@ pub fn parse_material(file: Arc<SourceFile>, known_modules: &[String]) -> Result
         compute,
         local_size,
     })
+}
+
+/// The return type and name of the function a domain's fragment (or compute) code must define.
+fn entry_point(domain: Domain) -> (&'static str, &'static str) {
+    match domain {
+        Domain::Surface => ("SurfaceOut", "surface"),
+        Domain::Particle => ("ParticleOut", "particle"),
+        Domain::Fullscreen => ("vec4", "fullscreen"),
+        Domain::Compute => ("void", "kernel"),
+    }
+}
+
+/// `code` with its comments blanked out, byte for byte, so offsets stay.
+fn without_comments(code: &str) -> String {
+    let bytes = code.as_bytes();
+    let mut out = bytes.to_vec();
+    let mut i = 0;
+    while i < bytes.len() {
+        let end = if bytes[i..].starts_with(b"//") {
+            bytes[i..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |n| i + n)
+        } else if bytes[i..].starts_with(b"/*") {
+            bytes[i + 2..].windows(2).position(|w| w == b"*/").map_or(bytes.len(), |n| i + 2 + n + 2)
+        } else {
+            i += 1;
+            continue;
+        };
+        for b in &mut out[i..end] {
+            if *b != b'\n' {
+                *b = b' ';
+            }
+        }
+        i = end;
+    }
+    // Only ASCII bytes were replaced, by ASCII: still UTF-8 wherever a comment held other text
+    // too, since every byte of a multi-byte character became a space.
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// The functions `code` defines that return `ty`: (name, byte offset of the name).
+fn functions_returning(code: &str, ty: &str) -> Vec<(String, usize)> {
+    let code = without_comments(code);
+    let word = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    let mut words: Vec<(usize, &str)> = Vec::new();
+    let mut start = None;
+    for (i, c) in code.char_indices().chain(std::iter::once((code.len(), ' '))) {
+        match (word(c), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                words.push((s, &code[s..i]));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    words
+        .windows(2)
+        .filter(|w| w[0].1 == ty && code[w[1].0 + w[1].1.len()..].trim_start().starts_with('('))
+        .filter(|w| code[w[0].0 + ty.len()..w[1].0].chars().all(char::is_whitespace))
+        .map(|w| (w[1].1.to_owned(), w[1].0))
+        .collect()
+}
+
+/// An error if `block` does not define the domain's entry point, at a function of the same
+/// return type and a near name where there is one (`surfce` for `surface`), else at the code's
+/// first line. Without it the error would come from glslang, in the generated wrapper that
+/// calls the entry point, not in the material.
+fn missing_entry_point(file: &Arc<SourceFile>, domain: Domain, block: &CodeBlock) -> Option<Diagnostic> {
+    let (ty, name) = entry_point(domain);
+    let defined = functions_returning(&block.code, ty);
+    if defined.iter().any(|(n, _)| n == name) {
+        return None;
+    }
+    let stage = if domain == Domain::Compute { "compute" } else { "fragment" };
+    let names: Vec<&str> = defined.iter().map(|(n, _)| n.as_str()).collect();
+    let near = closest(name, &names).and_then(|n| defined.iter().find(|(d, _)| d == n));
+    let first_line = file.line_offset(block.code_line);
+    let span = match near {
+        Some((found, offset)) => {
+            // The line of the function in the file, and the name on it (exact for literal
+            // strings, the code's usual form).
+            let line = block.code_line + block.code[..*offset].matches('\n').count();
+            let at = file.line_offset(line);
+            let line_text = file.text[at..].lines().next().unwrap_or("");
+            match line_text.find(found.as_str()) {
+                Some(col) => at + col..at + col + found.len(),
+                None => at..at + line_text.len(),
+            }
+        }
+        None => first_line..first_line + file.text[first_line..].lines().next().map_or(0, str::len),
+    };
+    let message =
+        format!("the [{stage}] code defines no `{name}` function, the entry point of a {} material", domain.name());
+    let hint = match near {
+        Some((found, _)) => format!("did you mean `{name}` for `{found}`? It is `{}`", entry_point_signature(domain)),
+        None => format!("define `{}`", entry_point_signature(domain)),
+    };
+    Some(Diagnostic::at(file, span, message).with_label("the generated stage calls it").with_hint(hint))
 }
 
 /// The function a domain's fragment (or compute) code must define.
