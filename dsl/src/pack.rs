@@ -31,9 +31,14 @@ use crate::material::Stage;
 
 pub const MAGIC: &[u8; 8] = b"DPOURPAK";
 pub const FORMAT_VERSION: u32 = 4;
-const HEADER_LEN: usize = 32;
-const BLOB_ENTRY_LEN: usize = 48;
-const CHECKSUM_LEN: usize = 32;
+/// Bytes of the header: magic, format version, module count (u32), manifest and blob-area
+/// lengths (u64), little-endian.
+pub const HEADER_LEN: usize = 32;
+/// Bytes of a blob-table entry: the module's BLAKE3 hash, then its offset and length in the blob
+/// area (u64 each).
+pub const BLOB_ENTRY_LEN: usize = 48;
+/// Bytes of the trailing BLAKE3 checksum of everything before it.
+pub const CHECKSUM_LEN: usize = 32;
 
 /// Per-axis arithmetic of a material, as recorded in the manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -365,12 +370,34 @@ pub fn check_spirv(words: &[u32]) -> Result<(), String> {
     Ok(())
 }
 
+/// Removes the temporary files beside `dir/name` that writers killed mid-write left
+/// (`.NAME.PID.tmp` of a process that no longer runs). Only where `/proc` says which processes
+/// run; a file of a live process, or of a PID taken again, is left alone.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    let prefix = format!(".{name}.");
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)).and_then(|r| r.strip_suffix(".tmp")) else {
+            continue;
+        };
+        if pid.parse::<u32>().is_ok() && pid != std::process::id().to_string() && !proc.join(pid).exists() {
+            let _ = fs::remove_file(entry.path());
+        }
+    }
+}
+
 /// Write `bytes` to `path` atomically: a temporary file beside it, synced, then renamed over
 /// it. An interrupted write leaves the old file (or none), never a partial one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "pack".into());
+    remove_stale_temporaries(dir, &name);
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = fs::File::create(&tmp)?;
