@@ -28,3 +28,11 @@ pub const MAX_MATERIAL_PARAMS: usize = 256;
 /// widest axis has 4 values).
 pub const MAX_AXES: usize = 32;
 pub const MAX_AXIS_VALUES: usize = 64;
+
+/// The largest magnitude of an OBJ file's vertex coordinate (`v`, metres) and texture
+/// coordinate (`vt`): ten thousand kilometres. Beyond it, the edges' cross products on the way to
+/// normals and tangents, and the mesh's bounds, overflow f32.
+pub const MAX_MESH_COORDINATE: f32 = 1.0e7;
+
+/// The largest `# metres_per_uv` of an OBJ file: uv0 is `vt` times it, and must stay finite.
+pub const MAX_METRES_PER_UV: f32 = 1.0e4;

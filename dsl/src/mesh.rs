@@ -84,8 +84,10 @@ fn metres_per_uv(text: &str) -> Result<f32, (usize, String)> {
         let mut words = line.split_whitespace();
         if words.next() == Some("#") && words.next() == Some("metres_per_uv") {
             let value = words.next().unwrap_or("");
+            let max = crate::limits::MAX_METRES_PER_UV;
             return match value.parse::<f32>() {
-                Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Ok(v) if v.is_finite() && v > 0.0 && v <= max => Ok(v),
+                Ok(v) if v > max => Err((n + 1, format!("metres_per_uv is {value}, more than the largest, {max}"))),
                 _ => Err((n + 1, format!("metres_per_uv must be a positive number of metres, not `{value}`"))),
             };
         }
@@ -94,7 +96,9 @@ fn metres_per_uv(text: &str) -> Result<f32, (usize, String)> {
 }
 
 /// The OBJ statements tobj would silently drop, pass on or merge: faces (`f`) of fewer than
-/// three corners; vertices (`v`) with a coordinate that is not a finite number; a second object
+/// three corners; vertices (`v`), texture coordinates (`vt`) and normals (`vn`) with a
+/// component that is not a finite number, and `v` and `vt` beyond
+/// [`crate::limits::MAX_MESH_COORDINATE`]; a second object
 /// (`o`) or group (`g`) with faces, which would merge into the first under its one material;
 /// `mtllib` and `usemtl`, since materials come from the scene. The first, as (1-based line,
 /// reason).
@@ -131,10 +135,20 @@ fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
                     Some(_) => {}
                 }
             }
-            Some("v") => {
-                for (axis, w) in ["x", "y", "z"].iter().zip(args) {
-                    if !w.parse::<f32>().is_ok_and(f32::is_finite) {
-                        return Err((n + 1, format!("vertex {axis} is `{w}`, not a finite number")));
+            Some(keyword @ ("v" | "vt" | "vn")) => {
+                let (what, names): (&str, &[&str]) = match keyword {
+                    "v" => ("vertex", &["x", "y", "z"]),
+                    "vt" => ("texture coordinate", &["u", "v", "w"]),
+                    _ => ("normal", &["x", "y", "z"]),
+                };
+                let max = crate::limits::MAX_MESH_COORDINATE;
+                for (axis, w) in names.iter().zip(args) {
+                    match w.parse::<f32>() {
+                        Ok(x) if x.is_finite() && (keyword == "vn" || x.abs() <= max) => {}
+                        Ok(x) if x.is_finite() => {
+                            return Err((n + 1, format!("{what} {axis} is {w}, beyond ±{max:e}, the largest")));
+                        }
+                        _ => return Err((n + 1, format!("{what} {axis} is `{w}`, not a finite number"))),
                     }
                 }
             }
@@ -260,6 +274,22 @@ mod tests {
         let err = check_obj_lines(&format!("{square}usemtl red\n")).unwrap_err();
         assert_eq!(err.0, 5);
         assert!(err.1.starts_with("`usemtl`"), "{}", err.1);
+    }
+
+    /// Found by the `mesh` fuzz target: a `vt` of `0.461e388750` parsed to infinity and reached
+    /// the vertex buffer. Every component of `v`, `vt` and `vn` must be finite, and positions and
+    /// texture coordinates within the limit, so that edges, normals and tangents stay finite.
+    #[test]
+    fn texture_coordinates_and_normals_must_be_finite_and_coordinates_bounded() {
+        let tri = "v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 3 2\n";
+        let err = parse_obj(&format!("vt 0.461e388750 0.5\n{tri}")).unwrap_err();
+        assert_eq!(err.to_string(), "line 1: texture coordinate u is `0.461e388750`, not a finite number");
+        let err = parse_obj(&format!("{tri}vn 0 nan 0\n")).unwrap_err();
+        assert_eq!(err.to_string(), "line 5: normal y is `nan`, not a finite number");
+        let err = parse_obj("v 0 0 0\nv 3e38 0 0\nv 3e38 0 3e38\nf 1 3 2\n").unwrap_err();
+        assert_eq!(err.to_string(), "line 2: vertex x is 3e38, beyond ±1e7, the largest");
+        let err = parse_obj(&format!("# metres_per_uv 1e30\n{tri}")).unwrap_err();
+        assert_eq!(err.to_string(), "line 1: metres_per_uv is 1e30, more than the largest, 10000");
     }
 
     #[test]
