@@ -107,15 +107,26 @@ fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
     let mut current: (Option<String>, usize) = (None, 0);
     let mut first: Option<(Option<String>, usize)> = None;
     let quoted = |name: &Option<String>| name.as_ref().map_or_else(|| "unnamed".to_owned(), |n| format!("`{n}`"));
+    // Positions, texture coordinates and normals: in the whole file, and so far.
+    let count = |keyword: &str| text.lines().filter(|l| l.split_whitespace().next() == Some(keyword)).count();
+    let totals = [count("v"), count("vt"), count("vn")];
+    let mut so_far = [0usize; 3];
     for (n, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         let keyword = words.next();
         let args = words.take_while(|w| !w.starts_with('#'));
         match keyword {
             Some("f") => {
-                let corners = args.count();
-                if corners < 3 {
-                    return Err((n + 1, format!("a face needs at least three corners, this one has {corners}")));
+                let corners: Vec<&str> = args.collect();
+                if corners.len() < 3 {
+                    return Err((
+                        n + 1,
+                        format!("a face needs at least three corners, this one has {}", corners.len()),
+                    ));
+                }
+                for corner in &corners {
+                    face_corner(corner, totals, so_far)
+                        .map_err(|why| (n + 1, format!("face corner `{corner}`: {why}")))?;
                 }
                 match &first {
                     // Faces before any `o` or `g` are an unnamed object starting at the first.
@@ -136,6 +147,7 @@ fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
                 }
             }
             Some(keyword @ ("v" | "vt" | "vn")) => {
+                so_far[["v", "vt", "vn"].iter().position(|k| *k == keyword).expect("one of three")] += 1;
                 let (what, names): (&str, &[&str]) = match keyword {
                     "v" => ("vertex", &["x", "y", "z"]),
                     "vt" => ("texture coordinate", &["u", "v", "w"]),
@@ -166,6 +178,39 @@ fn check_obj_lines(text: &str) -> Result<(), (usize, String)> {
                 ));
             }
             _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Checks a face corner, `v`, `v/vt`, `v//vn` or `v/vt/vn`: each index a non-zero integer
+/// naming an element the file has, a positive one counted from the file's first (of
+/// `totals`), a negative one back from the last before the face (of `so_far`).
+fn face_corner(corner: &str, totals: [usize; 3], so_far: [usize; 3]) -> Result<(), String> {
+    let parts: Vec<&str> = corner.split('/').collect();
+    // Only the texture index may be left out, and only before a normal index (`v//vn`).
+    let shapeless = parts.iter().enumerate().any(|(k, p)| p.is_empty() && !(k == 1 && parts.len() == 3));
+    if parts.len() > 3 || shapeless {
+        return Err("a corner is v, v/vt, v//vn or v/vt/vn".to_owned());
+    }
+    let names = ["vertex", "texture coordinate", "normal"];
+    for (k, part) in parts.iter().enumerate() {
+        if part.is_empty() {
+            continue;
+        }
+        let Ok(index) = part.parse::<i64>() else {
+            return Err(format!("{} index `{part}` is not a whole number", names[k]));
+        };
+        let (what, keyword) = (names[k], ["v", "vt", "vn"][k]);
+        let fits = match index {
+            0 => return Err(format!("{what} index 0: OBJ counts from 1 (or back from -1)")),
+            i if i > 0 => usize::try_from(i).is_ok_and(|i| i <= totals[k]),
+            i => usize::try_from(i.unsigned_abs()).is_ok_and(|back| back <= so_far[k]),
+        };
+        if !fits {
+            let has = if index > 0 { totals[k] } else { so_far[k] };
+            let place = if index > 0 { "the file has" } else { "before this face there are" };
+            return Err(format!("{what} {index} does not exist: {place} {has} `{keyword}`"));
         }
     }
     Ok(())
@@ -292,11 +337,25 @@ mod tests {
         assert_eq!(err.to_string(), "line 1: metres_per_uv is 1e30, more than the largest, 10000");
     }
 
+    /// Found by the `mesh` fuzz target: a corner `4/-31` made tobj compute its texture index
+    /// with a multiplication that overflows (a panic, or a wrong index in a release build).
+    /// Every corner's indices are checked against what the file has before tobj reads it.
     #[test]
     fn a_face_naming_a_missing_vertex_is_refused() {
         let err = parse_obj("v 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 2 9\n").unwrap_err();
-        assert_eq!(err.line, None);
-        assert!(err.reason.starts_with("not a valid OBJ file"), "{err}");
+        assert_eq!(err.to_string(), "line 4: face corner `9`: vertex 9 does not exist: the file has 3 `v`");
+        let err = parse_obj("v 0 0 0\nv 1 0 0\nv 1 0 1\nvt 0 0\nf 1/1 3/1 4/-31\n").unwrap_err();
+        assert_eq!(err.to_string(), "line 5: face corner `4/-31`: vertex 4 does not exist: the file has 3 `v`");
+        let err = parse_obj("v 0 0 0\nv 1 0 0\nv 1 0 1\nvt 0 0\nf 1/1 3/1 2/-31\n").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "line 5: face corner `2/-31`: texture coordinate -31 does not exist: before this face there are 1 `vt`"
+        );
+        let err = parse_obj("v 0 0 0\nf 1 1 0\n").unwrap_err();
+        assert_eq!(err.to_string(), "line 2: face corner `0`: vertex index 0: OBJ counts from 1 (or back from -1)");
+        let err = parse_obj("v 0 0 0\nf 1 1 1/\n").unwrap_err();
+        assert_eq!(err.to_string(), "line 2: face corner `1/`: a corner is v, v/vt, v//vn or v/vt/vn");
+        assert!(parse_obj("v 0 0 0\nv 1 0 0\nv 1 0 1\nvn 0 1 0\nf -3//1 -1//-1 -2//1\n").is_ok());
         let mesh = parse_obj("# metres_per_uv 2.5\nv 0 0 0\nv 1 0 0\nv 1 0 1\nf 1 3 2\n").unwrap();
         assert_eq!((mesh.triangles.len(), mesh.metres_per_uv), (1, 2.5));
     }
