@@ -14,7 +14,7 @@ use common::{blessing, repo};
 use downpour_dsl::build::{self, Library, LibraryPaths, Plan};
 use downpour_dsl::pack::Pack;
 use downpour_dsl::reach;
-use downpour_dsl::scene::Scene;
+use downpour_dsl::scene::{Scene, SceneValue};
 use downpour_dsl::scene_parse::{load_scene, parse_scene};
 use downpour_dsl::SourceFile;
 
@@ -119,6 +119,10 @@ fn removing_an_object_removes_what_only_it_needed() {
     for victim in 0..full.objects.len() {
         let mut less = full.clone();
         let removed = less.objects.remove(victim);
+        // What followed it (the taxi's cube map) takes its parameter's default.
+        for e in &mut less.effects {
+            e.params.retain(|(_, v, _)| !matches!(v, SceneValue::Follow { object, .. } if *object == removed.name));
+        }
         let plan = build::plan_for_scene(library(), &less, 1000).unwrap();
         let less_keys = keys(&plan);
         let only_it: BTreeSet<String> = full_plan

@@ -491,7 +491,31 @@ pub struct EffectPass {
     /// Axis values of the pass's material (fullscreen, compute, particles): `(axis, value,
     /// span)`; an axis not named takes its first value.
     pub features: Vec<(String, String, Range<usize>)>,
+    /// When the pass draws: every frame, or (`update = "on_change"`, a cube view's pass) on the
+    /// first frame and then only on frames where its `args`, the cube's centre, differ from the
+    /// frame before; its targets keep what it drew meanwhile.
+    pub update: Update,
     pub span: Range<usize>,
+}
+
+/// When a pass draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Update {
+    #[default]
+    EveryFrame,
+    OnChange,
+}
+
+impl Update {
+    pub const NAMES: [&'static str; 2] = ["every_frame", "on_change"];
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "every_frame" => Some(Self::EveryFrame),
+            "on_change" => Some(Self::OnChange),
+            _ => None,
+        }
+    }
 }
 
 impl EffectPass {

@@ -37,7 +37,7 @@ pub const EFFECT_SUFFIX: &str = ".effect.toml";
 /// The material passes a `scene` pass can draw.
 pub const SCENE_MATERIAL_PASSES: [&str; 5] = ["main", "depth", "transparent", "reflection", "refraction"];
 
-const PASS_KEYS: [&str; 20] = [
+const PASS_KEYS: [&str; 21] = [
     "name",
     "kind",
     "material",
@@ -58,6 +58,7 @@ const PASS_KEYS: [&str; 20] = [
     "inputs",
     "clear",
     "params",
+    "update",
 ];
 
 /// The effect's name: its file name without `.effect.toml`.
@@ -711,7 +712,7 @@ impl Cx {
         let mut allowed: Vec<&str> = vec!["name", "kind", "when", "reads", "writes", "params", "optional"];
         let kind = match kind_name.as_str() {
             "scene" => {
-                allowed.extend(["material_pass", "view", "clear", "inputs", "args"]);
+                allowed.extend(["material_pass", "view", "clear", "inputs", "args", "update"]);
                 let material_pass = match get("material_pass") {
                     Some(v) => {
                         let s = self.string(v, "passes.material_pass")?;
@@ -1009,6 +1010,41 @@ impl Cx {
                 }
             }
         }
+        let update = match get("update") {
+            None => Update::EveryFrame,
+            Some(v) => {
+                let s = self.string(v, "passes.update")?;
+                let Some(update) = Update::parse(&s) else {
+                    self.error(v.span(), format!("unknown update `{s}`")).hint =
+                        Some(format!("a pass updates: {}", Update::NAMES.join(", ")));
+                    return None;
+                };
+                if update == Update::OnChange {
+                    if !matches!(kind, PassKind::Scene { view: View::Cube, .. }) {
+                        self.error(
+                            v.span(),
+                            format!("pass `{name}` updates on change, which only a cube view's pass can"),
+                        )
+                        .hint = Some("a cube pass's `args` are its centre: it redraws when they move".into());
+                        return None;
+                    }
+                    for w in &writes {
+                        if effect.target(&w.resource).is_some_and(|t| !t.persistent) {
+                            self.error(
+                                w.span.clone(),
+                                format!(
+                                "pass `{name}` updates on change, so `{}` must keep what it drew from frame to frame",
+                                w.resource
+                            ),
+                            )
+                            .hint = Some(format!("add `persistent = true` to [targets.{}]", w.resource));
+                            return None;
+                        }
+                    }
+                }
+                update
+            }
+        };
         Some(EffectPass {
             name,
             kind,
@@ -1022,6 +1058,7 @@ impl Cx {
             swap,
             optional,
             features,
+            update,
             span,
         })
     }

@@ -1170,12 +1170,31 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
             }
         }
     };
+    let mut keys: Vec<Vec<(f32, Vec<f64>)>> = vec![Vec::new(); effect.params.len()];
     for (name, value, span) in &u.params {
-        if let Some((i, v)) = lookup(name, value, span, diags) {
+        if let SceneValue::Follow { object, offset } = value {
+            if let Some((i, position, moves)) = follow(scene, effect, name, object, span, diags) {
+                let at = |p: [f32; 3]| (0..3).map(|c| f64::from(p[c]) + offset[c]).collect::<Vec<f64>>();
+                values[i] = at(position);
+                keys[i] = moves.into_iter().map(|(t, p)| (t, at(p))).collect();
+                if let Some(key) = u.keys.iter().find(|k| k.values.iter().any(|(n, _, _)| n == name)) {
+                    let (line, _) =
+                        scene.file.line_col(key.values.iter().find(|(n, _, _)| n == name).expect("found").2.start);
+                    diags.push(
+                        Diagnostic::at(
+                            &scene.file,
+                            span.clone(),
+                            format!("`{}.{name}` follows `{object}` and is keyframed too (line {line})", effect.name),
+                        )
+                        .with_label("follows an object")
+                        .with_hint("it moves with the object's keys; remove its own keys or the `follow`"),
+                    );
+                }
+            }
+        } else if let Some((i, v)) = lookup(name, value, span, diags) {
             values[i] = v;
         }
     }
-    let mut keys: Vec<Vec<(f32, Vec<f64>)>> = vec![Vec::new(); effect.params.len()];
     for key in &u.keys {
         for (name, value, span) in &key.values {
             if let Some((i, v)) = lookup(name, value, span, diags) {
@@ -1204,6 +1223,46 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
         }
     }
     (diags.len() == before).then_some(ResolvedEffect { effect: effect.clone(), values, keys, checks: Vec::new() })
+}
+
+/// A `vec3` parameter `name` of `effect` following scene object `object`: the parameter's
+/// index, the object's own position, and its position keys.
+fn follow(
+    scene: &Scene,
+    effect: &Effect,
+    name: &str,
+    object: &str,
+    span: &Range<usize>,
+    diags: &mut Diagnostics,
+) -> Option<(usize, [f32; 3], Vec<(f32, [f32; 3])>)> {
+    let at = |message: String| Diagnostic::at(&scene.file, span.clone(), message);
+    let Some(i) = effect.params.iter().position(|p| p.name == name) else {
+        diags.push(at(format!("effect `{}` has no parameter `{name}`", effect.name)).with_label("unknown parameter"));
+        return None;
+    };
+    if effect.params[i].ty != EffectParamType::Vec3 {
+        diags.push(
+            at(format!(
+                "`{}.{name}` is a {}; only a vec3 can follow an object",
+                effect.name,
+                effect.params[i].ty.name()
+            ))
+            .with_label("follows an object"),
+        );
+        return None;
+    }
+    let Some(o) = scene.objects.iter().find(|o| o.name == object) else {
+        let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
+        let d = at(format!("`{}.{name}` follows `{object}`, which is not an object of the scene", effect.name))
+            .with_label("no such object");
+        diags.push(match closest(object, &names) {
+            Some(b) => d.with_hint(format!("did you mean `{b}`?")),
+            None => d,
+        });
+        return None;
+    };
+    let moves = o.keys.iter().filter_map(|k| Some((k.time, k.position?))).collect();
+    Some((i, o.position, moves))
 }
 
 fn type_example(ty: EffectParamType) -> &'static str {

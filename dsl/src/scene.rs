@@ -105,6 +105,10 @@ pub struct SceneObject {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectKey {
     pub time: f32,
+    /// Where the object is then (metres) and how it is turned (XYZ Euler degrees), moving
+    /// linearly between the keys that give them, like parameters.
+    pub position: Option<[f32; 3]>,
+    pub rotation: Option<[f32; 3]>,
     pub params: Vec<(String, ParamOverride)>,
     /// Where each of `params` is written (`key = value`).
     pub spans: Vec<Range<usize>>,
@@ -112,6 +116,30 @@ pub struct ObjectKey {
 }
 
 impl SceneObject {
+    /// Whether keys move or turn the object.
+    pub fn moves(&self) -> bool {
+        self.keys.iter().any(|k| k.position.is_some() || k.rotation.is_some())
+    }
+
+    /// The object's position and rotation at scene time `time`: its own where no key gives
+    /// them, else linear between the keys that do and held before the first and after the last.
+    pub fn transform_at(&self, time: f32) -> ([f32; 3], [f32; 3]) {
+        let along = |pick: fn(&ObjectKey) -> Option<[f32; 3]>, own: [f32; 3]| {
+            let keyed: Vec<(f32, [f32; 3])> = self.keys.iter().filter_map(|k| Some((k.time, pick(k)?))).collect();
+            match keyed.iter().position(|&(t, _)| t > time) {
+                _ if keyed.is_empty() => own,
+                Some(0) => keyed[0].1,
+                None => keyed[keyed.len() - 1].1,
+                Some(i) => {
+                    let ((t0, a), (t1, b)) = (keyed[i - 1], keyed[i]);
+                    let s = ((time - t0) / (t1 - t0).max(1e-9)).clamp(0.0, 1.0);
+                    [0, 1, 2].map(|c| a[c] + (b[c] - a[c]) * s)
+                }
+            }
+        };
+        (along(|k| k.position, self.position), along(|k| k.rotation, self.rotation))
+    }
+
     /// The object's parameter overrides at scene time `time`: `params` with each keyframed
     /// parameter's value at that time in place of (or added to) its own.
     pub fn params_at(&self, time: f32) -> Vec<(String, ParamOverride)> {
@@ -243,6 +271,12 @@ pub enum SceneValue {
     Float(f64),
     Numbers(Vec<f64>),
     Text(String),
+    /// `{ follow = "OBJECT", offset = [x, y, z] }`: a `vec3` effect parameter that is a scene
+    /// object's position (with its keys) plus a world-space offset.
+    Follow {
+        object: String,
+        offset: [f64; 3],
+    },
 }
 
 impl SceneValue {
@@ -266,6 +300,7 @@ impl SceneValue {
             Self::Float(x) => format!("the number {x}"),
             Self::Numbers(v) => format!("{} numbers", v.len()),
             Self::Text(t) => format!("the string \"{t}\""),
+            Self::Follow { object, .. } => format!("the position of object `{object}`"),
         }
     }
 }

@@ -867,14 +867,26 @@ impl Cx {
         ok
     }
 
-    /// An `[[objects.keys]]` table: `time` and the numeric `params` it sets.
+    /// An `[[objects.keys]]` table: `time`, and the `position`, `rotation` and numeric
+    /// `params` it sets.
     fn object_key(&mut self, table: &DeTable, span: Range<usize>) -> Option<ObjectKey> {
         let (mut time, mut params, mut spans, mut ok) = (None, Vec::new(), Vec::new(), true);
+        let (mut position, mut rotation) = (None, None);
         for (key, value) in table.iter() {
             match key.get_ref().as_ref() {
                 "time" => time = self.ranged(value, "objects.keys.time", 0.0, f64::INFINITY, false),
+                "position" => {
+                    position = self.numbers::<3>(value, "objects.keys.position");
+                    ok &= position.is_some();
+                }
+                "rotation" => {
+                    rotation = self.numbers::<3>(value, "objects.keys.rotation");
+                    ok &= rotation.is_some();
+                }
                 "params" => ok &= self.param_overrides(value, &mut params, &mut spans),
-                other => self.unknown_key(key, other, "in [[objects.keys]]", &["time", "params"]),
+                other => {
+                    self.unknown_key(key, other, "in [[objects.keys]]", &["time", "position", "rotation", "params"])
+                }
             }
         }
         for ((name, v), s) in params.iter().zip(&spans) {
@@ -886,12 +898,13 @@ impl Cx {
         }
         let Some(time) = time else {
             if !table.contains_key("time") {
-                self.error(span, "an object key needs a `time`").hint =
-                    Some("each [[objects.keys]] gives `time` and the `params` it sets then".into());
+                self.error(span, "an object key needs a `time`").hint = Some(
+                    "each [[objects.keys]] gives `time` and the `position`, `rotation` or `params` it sets then".into(),
+                );
             }
             return None;
         };
-        ok.then_some(ObjectKey { time, params, spans, span })
+        ok.then_some(ObjectKey { time, position, rotation, params, spans, span })
     }
 
     fn light(&mut self, table: &DeTable, span: Range<usize>) -> Option<Light> {
@@ -1170,6 +1183,26 @@ impl Cx {
                         return None;
                     }
                 }
+            }
+            DeValue::Table(t) => {
+                let (mut object, mut offset) = (None, [0.0; 3]);
+                for (key, value) in t.iter() {
+                    match key.get_ref().as_ref() {
+                        "follow" => object = Some(self.string(value, &format!("{what}.follow"))?),
+                        "offset" => offset = self.numbers::<3>(value, &format!("{what}.offset"))?.map(f64::from),
+                        other => {
+                            self.unknown_key(key, other, &format!("in `{what}`"), &["follow", "offset"]);
+                            return None;
+                        }
+                    }
+                }
+                let Some(object) = object else {
+                    self.error(v.span(), format!("`{what}` is a table without `follow`")).hint = Some(
+                        "a vec3 parameter can follow an object: `{ follow = \"taxi\", offset = [0, 1, 0] }`".into(),
+                    );
+                    return None;
+                };
+                SceneValue::Follow { object: object.to_string(), offset }
             }
             _ => {
                 self.wrong_type(v, what, "a number, numbers or a boolean");

@@ -298,13 +298,15 @@ impl GraphBuilder {
             slot_image[owner] = Some(images.len() - 1);
             phys.push(Some(images.len() - 1));
         }
-        // Buffers and persistent images start at zero: their first frame reads zeros.
+        // Buffers and persistent colour images start at zero: their first frame reads zeros. A
+        // persistent depth target is not cleared here (its first writer clears it).
+        let is_depth = |t: &TargetDesc| matches!(t.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT);
         let created: Vec<&Buffer> = buffers.iter().flatten().collect();
         let kept: Vec<&Image> = self
             .targets
             .iter()
             .zip(&phys)
-            .filter(|(t, _)| t.persistent && !matches!(t.format, vk::Format::D16_UNORM | vk::Format::D32_SFLOAT))
+            .filter(|(t, _)| t.persistent && !is_depth(t))
             .filter_map(|(_, i)| i.map(|i| &images[i]))
             .collect();
         if !created.is_empty() || !kept.is_empty() {
@@ -320,8 +322,11 @@ impl GraphBuilder {
             })?;
         }
         // Where each persistent resource was left: after the clear, a transfer write.
-        let last =
-            self.targets.iter().map(|t| if t.persistent { Access::TransferWrite } else { Access::Nothing }).collect();
+        let last = self
+            .targets
+            .iter()
+            .map(|t| if t.persistent && !is_depth(t) { Access::TransferWrite } else { Access::Nothing })
+            .collect();
         // Each face of a cube image as a 2D view, for rendering into it.
         let mut faces = Vec::with_capacity(phys.len());
         for (desc, image) in self.targets.iter().zip(&phys) {
@@ -520,13 +525,14 @@ impl FrameGraph {
             .collect()
     }
 
-    /// Records one frame: for each pass in order, the barriers its uses need, its rendering
-    /// scope (when it has attachments) and `record` inside it, bracketed by timestamps; then
-    /// the outputs' transitions to their final access.
+    /// Records one frame: for each pass in order but those `skip` names, the barriers its uses
+    /// need, its rendering scope (when it has attachments) and `record` inside it, bracketed by
+    /// timestamps; then the outputs' transitions to their final access.
     pub fn execute(
         &self,
         rec: &mut CommandRecorder,
         mut timer: Option<&mut GpuTimer>,
+        skip: impl Fn(PassId) -> bool,
         mut record: impl FnMut(PassId, u32, &mut CommandRecorder) -> Result<()>,
     ) -> Result<()> {
         if let Some(t) = timer.as_deref_mut() {
@@ -546,6 +552,11 @@ impl FrameGraph {
             }
         }
         for &pass_id in &self.order {
+            // A pass skipped this frame leaves its targets as they were: persistent ones keep
+            // what it drew last (see `Update::OnChange`).
+            if skip(pass_id) {
+                continue;
+            }
             let pass = &self.passes[pass_id.0];
             for u in pass.uses() {
                 let t = at(u.target.0);

@@ -32,8 +32,8 @@ pub use mips::mip_chain;
 
 use crate::math::Vec3;
 use crate::vulkan::{
-    vk, Access, Buffer, BufferDesc, BufferLocation, DepthAttachment, Device, Image, ImageDesc, RenderingDesc, Result,
-    RuntimeError,
+    vk, Access, Buffer, BufferDesc, BufferLocation, ColorAttachment, DepthAttachment, Device, Image, ImageDesc,
+    RenderingDesc, Result, RuntimeError, ViewDesc,
 };
 
 /// Floats per vertex of the surface domain.
@@ -291,7 +291,7 @@ pub fn builtin(name: &str) -> Option<[u8; 4]> {
 
 /// The largest PNG file read: an 8192² RGBA image of 16-bit channels, incompressible, is
 /// 512 MiB; the decoded size is held to [`downpour_dsl::limits::MAX_TEXTURE_SIDE`] separately.
-const MAX_PNG_BYTES: u64 = 1 << 30;
+pub const MAX_PNG_BYTES: u64 = 1 << 30;
 
 pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
     let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
@@ -300,7 +300,7 @@ pub fn read_png(path: &Path) -> Result<Pixels, AssetError> {
 }
 
 /// Decodes the PNG file `bytes` (read from `path`, which errors name).
-fn decode_png(path: &Path, bytes: &[u8]) -> Result<Pixels, AssetError> {
+pub fn decode_png(path: &Path, bytes: &[u8]) -> Result<Pixels, AssetError> {
     let fail = |reason: String| AssetError::Texture { path: path.to_owned(), reason };
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
@@ -387,6 +387,26 @@ pub fn unshadowed_map(device: &Device, format: vk::Format) -> Result<Image> {
         rec.transition(&image, Access::DepthAttachmentWrite, Access::FragmentShaderRead);
         Ok(())
     })?;
+    Ok(image)
+}
+
+/// A 1×1 cube map of one colour on every face: what a `texture_cube` binding gets where no
+/// cube target feeds it (its built-in default, such as `black`, is one colour).
+pub fn solid_cube(device: &Device, name: &str, rgba: [f32; 4]) -> Result<Image> {
+    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::COLOR_ATTACHMENT;
+    let image = Image::new(device, name, ImageDesc::cube(vk::Format::R8G8B8A8_UNORM, 1, usage))?;
+    let faces = (0..6).map(|i| image.create_view(ViewDesc::layer(i))).collect::<Result<Vec<_>>>()?;
+    device.submit_and_wait("clear a solid cube map", |rec| {
+        rec.transition(&image, Access::Nothing, Access::ColorAttachmentWrite);
+        for face in &faces {
+            let color = [ColorAttachment { view: face.raw(), clear: Some(rgba) }];
+            rec.begin_rendering(&RenderingDesc { extent: image.extent(), color: &color, depth: None });
+            rec.end_rendering();
+        }
+        rec.transition(&image, Access::ColorAttachmentWrite, Access::FragmentShaderRead);
+        Ok(())
+    })?;
+    drop(faces);
     Ok(image)
 }
 

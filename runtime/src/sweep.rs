@@ -43,7 +43,7 @@ use crate::shaders::{PassTargets, PipelineDesc, PipelineLibrary, SHADOW_FORMAT};
 use crate::vulkan::{
     vk, write_descriptor_set, Access, Buffer, BufferDesc, ColorAttachment, CommandRecorder, DepthAttachment,
     DescriptorPool, DescriptorWrite, Device, Image, ImageDesc, PipelineLayout, RenderingDesc, Result, RuntimeError,
-    Sampler, SamplerDesc, ViewDesc,
+    Sampler, SamplerDesc,
 };
 
 /// Width and height of every target and storage image the sweep creates.
@@ -412,7 +412,7 @@ impl Fixtures {
             anchor,
             builtins,
             lightmap: scene_gpu::upload_texture(device, "sweep lightmap", &pixel("gray"), TextureEncoding::Rgbs)?,
-            cube_map: gray_cube(device)?,
+            cube_map: crate::scene_gpu::solid_cube(device, "sweep cube map", [0.5, 0.5, 0.5, 1.0])?,
             rotation: scene_gpu::upload_texture(device, "pcf rotations", &rotation, TextureEncoding::Linear)?,
             shadow_map: scene_gpu::unshadowed_map(device, SHADOW_FORMAT)?,
             samplers: Samplers {
@@ -441,24 +441,6 @@ impl Fixtures {
 }
 
 /// A 1×1 mid-gray cube map, cleared face by face as a colour target.
-fn gray_cube(device: &Device) -> Result<Image> {
-    let usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::COLOR_ATTACHMENT;
-    let image = Image::new(device, "sweep cube map", ImageDesc::cube(vk::Format::R8G8B8A8_UNORM, 1, usage))?;
-    let faces = (0..6).map(|i| image.create_view(ViewDesc::layer(i))).collect::<Result<Vec<_>>>()?;
-    device.submit_and_wait("clear the sweep cube map", |rec| {
-        rec.transition(&image, Access::Nothing, Access::ColorAttachmentWrite);
-        for face in &faces {
-            let color = [ColorAttachment { view: face.raw(), clear: Some([0.5, 0.5, 0.5, 1.0]) }];
-            rec.begin_rendering(&RenderingDesc { extent: image.extent(), color: &color, depth: None });
-            rec.end_rendering();
-        }
-        rec.transition(&image, Access::ColorAttachmentWrite, Access::FragmentShaderRead);
-        Ok(())
-    })?;
-    drop(faces);
-    Ok(image)
-}
-
 /// One image the permutation writes, and where it is read back to.
 struct Output {
     name: String,

@@ -17,6 +17,8 @@ fn a_keyed_parameter_changes_the_frame_and_holds_after_its_last_key() {
     let mut scene = support::street_scene(dir.path(), "keyed_bulb");
     let dt = 1.0 / scene.rate;
     let key = |time: f32, intensity: f64| ObjectKey {
+        position: None,
+        rotation: None,
         time,
         params: vec![("intensity".into(), ParamOverride::Scalars(vec![intensity]))],
         spans: std::iter::once(0..0).collect(),

@@ -2,9 +2,10 @@
 //! frame graph recorded with GPU timestamps around every pass, and the display target read
 //! back as opaque RGBA8.
 
-use super::setup::Renderer;
+use super::setup::{pass_args, Renderer};
 use super::RenderError;
 use crate::frame_data::{self, FrameInputs, View, SHADOW_MAP_SIZE};
+use crate::math::Vec3;
 use crate::passes::{record_work, Clock, Recording};
 use crate::vulkan::{Access, PassTiming, Rgba8Image};
 
@@ -33,12 +34,25 @@ impl Renderer<'_> {
             let inputs = FrameInputs { viewport: [SHADOW_MAP_SIZE, SHADOW_MAP_SIZE], ..inputs };
             self.shadow_globals.write(0, &frame_data::frame_globals(&inputs, shadow))?;
         }
-        for (buffers, origin, size) in &mut self.cube_globals {
-            let inputs = FrameInputs { viewport: [*size, *size], ..inputs };
-            for (face, buffer) in buffers.iter_mut().enumerate() {
-                let view = frame_data::cube_face_view(*origin, face as u32, scene.camera.near, scene.camera.far);
+        // Cubes whose centre has not moved since they were last drawn are not drawn again.
+        let mut skipped = Vec::new();
+        for cube in &mut self.cube_globals {
+            let args = pass_args(&self.frame, cube.pass, time);
+            let centre = [0, 1, 2].map(|c| args.get(c).copied().unwrap_or(0.0) as f32);
+            if cube.on_change && cube.drawn_at == Some(centre) {
+                skipped.push(cube.graph);
+                continue;
+            }
+            cube.drawn_at = Some(centre);
+            let inputs = FrameInputs { viewport: [cube.size, cube.size], ..inputs };
+            let origin = Vec3::new(centre[0], centre[1], centre[2]);
+            for (face, buffer) in cube.buffers.iter_mut().enumerate() {
+                let view = frame_data::cube_face_view(origin, face as u32, scene.camera.near, scene.camera.far);
                 buffer.write(0, &frame_data::frame_globals(&inputs, &view))?;
             }
+        }
+        for (id, _, runs) in &mut self.pass_runs {
+            *runs += u32::from(!skipped.contains(id));
         }
         for (buffer, reflection) in &mut self.reflection_globals {
             let inputs = FrameInputs { reflection: *reflection, ..inputs };
@@ -62,10 +76,15 @@ impl Renderer<'_> {
                 round: 0,
             };
             let mesh = |m: usize| this.meshes.get(m).map(|mesh| &mesh.buffer);
-            this.graph.execute(rec, timer.as_mut(), |pass, face, rec| {
-                let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
-                record_work(rec, &Recording { face, ..recording }, work, &mesh)
-            })?;
+            this.graph.execute(
+                rec,
+                timer.as_mut(),
+                |pass| skipped.contains(&pass),
+                |pass, face, rec| {
+                    let work = this.work.get(&pass).map_or(&[][..], Vec::as_slice);
+                    record_work(rec, &Recording { face, ..recording }, work, &mesh)
+                },
+            )?;
             rec.copy_image_to_buffer(display, &this.readback);
             if !this.captures.is_empty() {
                 // Whatever wrote them (a compute pass) or drew from them, before the copies.

@@ -242,6 +242,7 @@ pub fn render_on(
         })
         .collect();
     let report = RenderReport {
+        pass_runs: renderer.pass_runs.iter().map(|(_, name, runs)| (name.clone(), *runs)).collect(),
         scene: scene.name.clone(),
         device: info.name.clone(),
         driver: info.driver.clone(),

@@ -45,6 +45,9 @@ pub struct RenderReport {
     pub frames: u32,
     /// In execution order; empty when the device has no timestamps.
     pub passes: Vec<PassReport>,
+    /// Every pass of the frame graph with the number of frames it ran: all of them, but for a
+    /// pass that updates on change.
+    pub pass_runs: Vec<(String, u32)>,
     /// Wall-clock milliseconds of each frame: uniforms, recording, submission and the wait.
     pub cpu_ms: Vec<f64>,
     pub memory: MemoryUsage,
@@ -114,6 +117,7 @@ impl RenderReport {
             "passes": self.passes.iter().map(|p| serde_json::json!({
                 "name": p.name, "median_ms": p.median_ms, "min_ms": p.min_ms, "max_ms": p.max_ms,
             })).collect::<Vec<_>>(),
+            "pass_runs": self.pass_runs.iter().map(|(n, r)| (n.clone(), serde_json::json!(r))).collect::<serde_json::Map<_, _>>(),
             "gpu_ms_total": self.gpu_ms_total(),
             "cpu_ms_median": self.cpu_ms_median(),
             "cpu_ms_per_frame": self.cpu_ms,
@@ -175,6 +179,15 @@ impl RenderReport {
         }
         s.push_str(&format!("| **total** | {:.3} | | |\n\n", self.gpu_ms_total()));
         s.push_str(&format!("CPU per frame (median): {:.3} ms\n\n", self.cpu_ms_median()));
+        let fewer: Vec<String> = self
+            .pass_runs
+            .iter()
+            .filter(|(_, r)| *r < self.frames)
+            .map(|(n, r)| format!("{n} ({r} of {})", self.frames))
+            .collect();
+        if !fewer.is_empty() {
+            s.push_str(&format!("Drawn only when their view moved: {}.\n\n", fewer.join(", ")));
+        }
         if !self.spirv_validated {
             s.push_str("SPIR-V: `spirv-val` was not found; the pack's modules had its structural checks alone.\n\n");
         }

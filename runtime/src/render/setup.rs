@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use downpour_dsl::effect::Size;
-use downpour_dsl::effect::{Fallback, PassKind, PassParam, TargetFormat, View};
+use downpour_dsl::effect::{Fallback, PassKind, PassParam, TargetFormat, Update, View};
 use downpour_dsl::effect_parse::parse_effect;
 use downpour_dsl::frame::{self, Frame, ResourceDecl};
 use downpour_dsl::layout::{BindingDesc, BindingKind};
@@ -58,6 +58,45 @@ pub(super) struct ObjectUpdate {
     pub(super) layout: u32,
 }
 
+/// A scene pass drawn into the six faces of a cube, from a centre its `args` give.
+pub(super) struct CubeView {
+    /// One frame-globals block a face.
+    pub(super) buffers: Vec<Buffer>,
+    /// The frame's pass and the graph's.
+    pub(super) pass: usize,
+    pub(super) graph: PassId,
+    /// Texels of a face's side.
+    pub(super) size: u32,
+    /// `update = "on_change"`: drawn only when the centre moved since it was last drawn.
+    pub(super) on_change: bool,
+    /// The centre it was last drawn from.
+    pub(super) drawn_at: Option<[f32; 3]>,
+}
+
+/// An object whose keys move or turn it: its draw data, rewritten each frame.
+pub(super) struct Motion {
+    pub(super) buffer: usize,
+    pub(super) object: usize,
+    pub(super) packing: VertexPacking,
+}
+
+/// The numbers of pass `p`'s `args` at `time`: constants, and its effect's parameters there.
+pub(super) fn pass_args(frame: &Frame, p: usize, time: f32) -> Vec<f64> {
+    let fp = &frame.passes[p];
+    let effect = &frame.effects[fp.effect];
+    let values = effect.values_at(time);
+    fp.pass
+        .args
+        .iter()
+        .flat_map(|a| match a {
+            PassParam::Const(v) => v.clone(),
+            PassParam::Param(name) => {
+                effect.effect.params.iter().position(|x| x.name == *name).map(|j| values[j].clone()).unwrap_or_default()
+            }
+        })
+        .collect()
+}
+
 /// Everything a frame records with, kept alive for as long as the render runs.
 pub(super) struct Renderer<'a> {
     pub(super) device: &'a Device,
@@ -71,8 +110,12 @@ pub(super) struct Renderer<'a> {
     pub(super) camera_globals: Buffer,
     pub(super) shadow_globals: Buffer,
     pub(super) overhead_globals: Buffer,
-    /// The six faces' frame globals of each pass into a cube, with its centre and face size.
-    pub(super) cube_globals: Vec<(Vec<Buffer>, Vec3, u32)>,
+    /// The six faces' frame globals of each pass into a cube.
+    pub(super) cube_globals: Vec<CubeView>,
+    /// The draw data of each object that keys move, rewritten each frame.
+    pub(super) motions: Vec<Motion>,
+    /// How many frames each pass of the graph ran, by name.
+    pub(super) pass_runs: Vec<(PassId, String, u32)>,
     /// The frame globals of each reflection view, with its plane and stretch.
     pub(super) reflection_globals: Vec<(Buffer, [f32; 3])>,
     /// The target size of the passes drawn from overhead, when there are any.
@@ -489,6 +532,7 @@ impl<'a> Renderer<'a> {
         let display = target(frame.output)?;
         builder.output(display, Access::TransferRead);
         let graph = builder.build(device)?;
+        let pass_runs = graph.order().iter().map(|&id| (id, graph.pass_name(id).to_owned(), 0)).collect();
         let mut captures = Vec::new();
         for name in &options.capture {
             let found = frame
@@ -547,13 +591,21 @@ impl<'a> Renderer<'a> {
         let mut hi = Vec3::new(f32::MIN, f32::MIN, f32::MIN);
         for &o in &drawn {
             let (a, b) = meshes[object_mesh[&o]].bounds;
-            for corner in 0..8 {
+            let object = &scene.objects[o];
+            // A moving object's bounds are those of every place its keys take it.
+            let mut placed = vec![models[&o]];
+            placed.extend(object.keys.iter().filter(|_| object.moves()).map(|k| {
+                let (position, rotation) = object.transform_at(k.time);
+                Mat4::model(position, rotation, object.scale)
+            }));
+            for corner in (0..8).flat_map(|c| placed.iter().map(move |m| (c, m))) {
+                let (corner, model) = corner;
                 let p = Vec3::new(
                     if corner & 1 == 0 { a.0[0] } else { b.0[0] },
                     if corner & 2 == 0 { a.0[1] } else { b.0[1] },
                     if corner & 4 == 0 { a.0[2] } else { b.0[2] },
                 );
-                let w = models[&o].transform_point(p);
+                let w = model.transform_point(p);
                 lo = lo.min(w);
                 hi = hi.max(w);
             }
@@ -580,6 +632,8 @@ impl<'a> Renderer<'a> {
         )?;
         // The fallback of a depth map a disabled pass would have written: the far plane.
         let no_shadow = scene_gpu::unshadowed_map(device, SHADOW_FORMAT)?;
+        // Cube bindings no cube target feeds: their built-in defaults are black.
+        let black_cube = scene_gpu::solid_cube(device, "black cube map", [0.0, 0.0, 0.0, 1.0])?;
         let ubo = |name: &str, size: u32| Buffer::new(device, name, BufferDesc::upload(u64::from(size)));
         let camera_globals = ubo("frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
         let shadow_globals = ubo("shadow frame globals", downpour_dsl::layout::FRAME_GLOBALS_SIZE)?;
@@ -611,33 +665,13 @@ impl<'a> Renderer<'a> {
                 reflection_globals.push((buffer, [arg(0, 0.0), arg(1, 1.0), arg(2, 0.0)]));
             }
         }
-        // Six globals blocks per pass into a cube: its `args` are the cube's centre.
+        // Six globals blocks per pass into a cube: its `args` are the cube's centre, at each
+        // frame's time.
         let mut cube_of: HashMap<usize, usize> = HashMap::new();
-        let mut cube_globals: Vec<(Vec<Buffer>, Vec3, u32)> = Vec::new();
+        let mut cube_globals: Vec<CubeView> = Vec::new();
         for &p in &frame.order {
             let fp = &frame.passes[p];
             if let PassKind::Scene { view: View::Cube, .. } = fp.pass.kind {
-                let effect = &frame.effects[fp.effect];
-                let values = effect.values_at(0.0);
-                let mut origin = [0.0f32; 3];
-                let numbers: Vec<f64> = fp
-                    .pass
-                    .args
-                    .iter()
-                    .flat_map(|a| match a {
-                        PassParam::Const(v) => v.clone(),
-                        PassParam::Param(name) => effect
-                            .effect
-                            .params
-                            .iter()
-                            .position(|x| x.name == *name)
-                            .map(|j| values[j].clone())
-                            .unwrap_or_default(),
-                    })
-                    .collect();
-                for (o, v) in origin.iter_mut().zip(&numbers) {
-                    *o = *v as f32;
-                }
                 let size = fp
                     .writes
                     .first()
@@ -649,7 +683,15 @@ impl<'a> Renderer<'a> {
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 cube_of.insert(p, cube_globals.len());
-                cube_globals.push((buffers, Vec3::new(origin[0], origin[1], origin[2]), size));
+                let on_change = fp.pass.update == Update::OnChange;
+                cube_globals.push(CubeView {
+                    buffers,
+                    pass: p,
+                    graph: graph_pass[&p],
+                    size,
+                    on_change,
+                    drawn_at: None,
+                });
             }
         }
         let overhead_size = frame.order.iter().find_map(|&p| {
@@ -674,6 +716,7 @@ impl<'a> Renderer<'a> {
         // Per object that draws: its parameter block and draw data, shared by its passes.
         let mut object_buffers: HashMap<usize, (usize, usize)> = HashMap::new();
         let mut object_updates = Vec::new();
+        let mut motions = Vec::new();
         for &o in &drawn {
             let object = &scene.objects[o];
             // The parameter block is the material's: any of the object's permutations has it.
@@ -691,11 +734,14 @@ impl<'a> Renderer<'a> {
                 })?;
             let mut param_buffer = ubo(&format!("{} params", object.name), params.len() as u32)?;
             param_buffer.write(0, &params)?;
-            if !object.keys.is_empty() {
+            if object.keys.iter().any(|k| !k.params.is_empty()) {
                 object_updates.push(ObjectUpdate { buffer: buffers.len(), object: o, layout: entry.layout });
             }
             let mut draw_buffer = ubo(&format!("{} draw data", object.name), downpour_dsl::layout::DRAW_DATA_SIZE)?;
             let packing = meshes[object_mesh[&o]].packing;
+            if object.moves() {
+                motions.push(Motion { buffer: buffers.len() + 1, object: o, packing });
+            }
             draw_buffer.write(0, &frame_data::draw_data(&models[&o], object.lightning_mix, &packing))?;
             object_buffers.insert(o, (buffers.len(), buffers.len() + 1));
             buffers.push(param_buffer);
@@ -888,7 +934,7 @@ impl<'a> Renderer<'a> {
             let mut variants = Vec::with_capacity(count);
             for variant in 0..count {
                 let globals = match cube {
-                    Some(c) => &cube_globals[c].0[variant],
+                    Some(c) => &cube_globals[c].buffers[variant],
                     None => view_globals,
                 };
                 // The image of resource `r` a binding gets: a pair's current one for a read, the
@@ -932,6 +978,7 @@ impl<'a> Renderer<'a> {
                         (Some(image), BindingKind::ShadowSampler) => Bound::Texture(image, &samplers.shadow),
                         (Some(image), _) => Bound::Texture(image, sampler),
                         (None, BindingKind::ShadowSampler) => Bound::Texture(&no_shadow, &samplers.shadow),
+                        (None, _) if b.dimension == "cube" => Bound::Texture(&black_cube, &samplers.target),
                         (None, _) => {
                             let t = if r.fallback == Fallback::White { white } else { black };
                             Bound::Texture(textures.image(t), &samplers.target)
@@ -973,6 +1020,10 @@ impl<'a> Renderer<'a> {
                             Some(&t) => Bound::Texture(textures.image(t), &samplers.lightmap),
                             None => return Err(unsupported(&owner, b)),
                         },
+                        // A cube parameter's default (a built-in colour) where no pass feeds it.
+                        (_, BindingKind::CombinedImageSampler, _) if b.dimension == "cube" => {
+                            Bound::Texture(&black_cube, &samplers.material)
+                        }
                         (_, BindingKind::CombinedImageSampler, name) => match pl.textures.get(name) {
                             Some(&t) => Bound::Texture(textures.image(t), &samplers.material),
                             None => return Err(unsupported(&owner, b)),
@@ -1103,6 +1154,8 @@ impl<'a> Renderer<'a> {
             overhead_globals,
             reflection_globals,
             cube_globals,
+            motions,
+            pass_runs,
             overhead_size,
             work,
             param_updates,
@@ -1114,15 +1167,22 @@ impl<'a> Renderer<'a> {
             captures,
             pairs,
             textures,
-            _fixed: vec![rotation, no_shadow],
+            _fixed: vec![rotation, no_shadow, black_cube],
             _particle_draw: particle_draw,
             _samplers: samplers,
             _pool: pool,
         })
     }
 
-    /// Rewrites the parameter blocks of keyframed fullscreen passes and objects for `time`.
+    /// Rewrites the parameter blocks of keyframed fullscreen passes and objects, and the draw
+    /// data of moving objects, for `time`.
     pub(super) fn update_params(&mut self, time: f32) -> Result<(), RenderError> {
+        for m in &self.motions {
+            let object = &self.scene.objects[m.object];
+            let (position, rotation) = object.transform_at(time);
+            let model = Mat4::model(position, rotation, object.scale);
+            self.buffers[m.buffer].write(0, &frame_data::draw_data(&model, object.lightning_mix, &m.packing))?;
+        }
         for u in &self.object_updates {
             let object = &self.scene.objects[u.object];
             let block = &self.library.reflection(u.layout).params;
