@@ -1173,7 +1173,7 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
     let mut keys: Vec<Vec<(f32, Vec<f64>)>> = vec![Vec::new(); effect.params.len()];
     for (name, value, span) in &u.params {
         if let SceneValue::Follow { object, offset } = value {
-            if let Some((i, position, moves)) = follow(scene, effect, name, object, span, diags) {
+            if let Some(Followed { index: i, position, moves }) = follow(scene, effect, name, object, span, diags) {
                 let at = |p: [f32; 3]| (0..3).map(|c| f64::from(p[c]) + offset[c]).collect::<Vec<f64>>();
                 values[i] = at(position);
                 keys[i] = moves.into_iter().map(|(t, p)| (t, at(p))).collect();
@@ -1225,8 +1225,16 @@ fn resolve_use(scene: &Scene, effect: &Effect, u: &EffectUse, diags: &mut Diagno
     (diags.len() == before).then_some(ResolvedEffect { effect: effect.clone(), values, keys, checks: Vec::new() })
 }
 
-/// A `vec3` parameter `name` of `effect` following scene object `object`: the parameter's
-/// index, the object's own position, and its position keys.
+/// What a parameter that follows an object takes from it.
+struct Followed {
+    /// The parameter's index.
+    index: usize,
+    /// The object's own position, and its position keys.
+    position: [f32; 3],
+    moves: Vec<(f32, [f32; 3])>,
+}
+
+/// A `vec3` parameter `name` of `effect` following scene object `object`.
 fn follow(
     scene: &Scene,
     effect: &Effect,
@@ -1234,7 +1242,7 @@ fn follow(
     object: &str,
     span: &Range<usize>,
     diags: &mut Diagnostics,
-) -> Option<(usize, [f32; 3], Vec<(f32, [f32; 3])>)> {
+) -> Option<Followed> {
     let at = |message: String| Diagnostic::at(&scene.file, span.clone(), message);
     let Some(i) = effect.params.iter().position(|p| p.name == name) else {
         diags.push(at(format!("effect `{}` has no parameter `{name}`", effect.name)).with_label("unknown parameter"));
@@ -1262,7 +1270,7 @@ fn follow(
         return None;
     };
     let moves = o.keys.iter().filter_map(|k| Some((k.time, k.position?))).collect();
-    Some((i, o.position, moves))
+    Some(Followed { index: i, position: o.position, moves })
 }
 
 fn type_example(ty: EffectParamType) -> &'static str {
