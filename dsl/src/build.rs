@@ -254,7 +254,7 @@ pub fn check_effect_files(library: &Library, files: &[(PathBuf, String)]) -> Res
 
 /// Links `effects` against `library`: their buffers' element structs from the includes, every
 /// pass's material found in the library and of the pass's domain.
-fn link_effects(library: &Library, effects: &mut [Effect]) -> Result<(), Diagnostics> {
+pub fn link_effects(library: &Library, effects: &mut [Effect]) -> Result<(), Diagnostics> {
     let layouts = library.includes.struct_layouts();
     let known: Vec<&str> = layouts.keys().map(String::as_str).collect();
     let mut diags = Diagnostics::default();
