@@ -157,6 +157,16 @@ fn load_or_build_pack(
 }
 
 pub fn render(args: RenderArgs) -> Result<(), Failure> {
+    // The frames and the report go into a folder: a file there is the user's mistake, found
+    // before anything is built or rendered.
+    if let Some(file) = args.out.ancestors().find(|p| p.exists() && !p.is_dir()) {
+        let what = if file == args.out { "is a file" } else { "lies under a file" };
+        return Err(Failure::User(
+            Diagnostic::plain(format!("--out `{}` {what}: a render writes a folder", args.out.display()))
+                .with_hint("name a folder for the frames and the report (created if missing)")
+                .into(),
+        ));
+    }
     let scene_path = if args.scene.is_dir() { args.scene.join("scene.toml") } else { args.scene.clone() };
     let mut scene = downpour_dsl::scene_parse::load_scene(&scene_path)?;
     if let Some(mib) = args.memory_budget {

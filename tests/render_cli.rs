@@ -287,6 +287,16 @@ fn usage_errors_exit_1_and_zero_frames_is_one() {
     assert!(stderr.contains("unrecognized subcommand 'frobnicate'"), "{stderr}");
     let help = Command::new(bin()).arg("--help").output().unwrap();
     assert_eq!(help.status.code(), Some(0));
+    // `--out` is a folder: a file there, or above it, is refused before anything is rendered.
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, b"kept").unwrap();
+    for (out, what) in [(file.clone(), "is a file"), (file.join("frames"), "lies under a file")] {
+        let output = render(&["scenes/test_plane", "--out", out.to_str().unwrap()], &[]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains(&format!("{what}: a render writes a folder")), "{stderr}");
+        assert_eq!(std::fs::read(&file).unwrap(), b"kept", "the file is left as it was");
+    }
     // Limits (dsl::limits): a render target no larger than 16384 on a side, at most 256 threads.
     let huge = render(&["scenes/rain/scene.toml", "--size", "20000x10", "--out", &out_arg], &[]);
     let stderr = String::from_utf8_lossy(&huge.stderr);
