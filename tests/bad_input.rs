@@ -244,8 +244,9 @@ fn damaged_packs_are_refused_with_what_is_wrong() {
 }
 
 /// Packs forged to pass the whole-file checksum: a module altered after the blob table was
-/// written, and a module made malformed with its hash and the checksum recomputed. Both are
-/// refused before anything reaches a driver, naming the module and the permutation.
+/// written, a module made malformed with its hash and the checksum recomputed, and a manifest
+/// whose layouts lack bindings the modules declare. Each is refused before anything reaches a
+/// driver, naming the module and the permutation.
 #[test]
 fn forged_packs_with_valid_checksums_are_refused() {
     use downpour_dsl::pack::Pack;
@@ -279,6 +280,19 @@ fn forged_packs_with_valid_checksums_are_refused() {
             "{name}: `{stderr}` should say `{needle}`"
         );
     }
+
+    // A manifest whose layouts lack a binding the modules declare: the runtime would build a
+    // pipeline layout without the descriptor the shader reads.
+    let mut short = good.clone();
+    for layout in &mut short.manifest.layouts {
+        layout.bindings.retain(|b| b.set != 1);
+    }
+    let path = dir.path().join("short_layout.pack");
+    fs::write(&path, short.to_bytes()).unwrap();
+    let (code, stderr) = inspect_error(&path);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("declares set 1 binding 0, which its layout in the manifest does not"), "{stderr}");
+    assert!(stderr.contains("permutation "), "{stderr}");
 }
 
 /// A reader that stops early (`downpour inspect PACK | head -1`) ends `inspect` by SIGPIPE, as

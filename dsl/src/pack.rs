@@ -290,6 +290,23 @@ impl Pack {
                 return Err(corrupt(format!("permutation {} refers to a missing module or layout", p.key)));
             }
         }
+        // The layout the runtime builds pipelines from is the manifest's: every descriptor a
+        // module declares must be in it, or the driver would be handed a shader reading a
+        // binding that is not there.
+        for p in &manifest.permutations {
+            let layout = &manifest.layouts[p.layout as usize];
+            for s in &p.stages {
+                for (set, binding) in module_bindings(&modules[s.module as usize]) {
+                    if !layout.bindings.iter().any(|b| b.set == set && b.binding == binding) {
+                        return Err(corrupt(format!(
+                            "permutation {} of `{}` ({:?} stage, module {}) declares set {set} binding {binding}, \
+                             which its layout in the manifest does not",
+                            p.key, p.material, s.stage, s.module
+                        )));
+                    }
+                }
+            }
+        }
         // The whole-file checksum says the file is what was written, not that what was written
         // is sound: every module must also be the one its hash names and well-formed SPIR-V
         // before anything of it reaches a driver.
@@ -322,6 +339,36 @@ impl Pack {
     pub fn permutation(&self, key: PermutationKey) -> Option<&PermutationEntry> {
         self.manifest.permutations.iter().find(|p| p.key == key)
     }
+}
+
+/// The (descriptor set, binding) pairs a SPIR-V module decorates its variables with
+/// (`OpDecorate` with `DescriptorSet` and `Binding`), sorted. Instructions that do not tile the
+/// module end the scan; [`check_spirv`] refuses such a module anyway.
+pub fn module_bindings(words: &[u32]) -> Vec<(u32, u32)> {
+    const OP_DECORATE: u32 = 71;
+    const BINDING: u32 = 33;
+    const DESCRIPTOR_SET: u32 = 34;
+    let mut sets: std::collections::BTreeMap<u32, (Option<u32>, Option<u32>)> = Default::default();
+    let mut at = 5;
+    while at < words.len() {
+        let (count, opcode) = ((words[at] >> 16) as usize, words[at] & 0xffff);
+        if count == 0 || at + count > words.len() {
+            break;
+        }
+        if opcode == OP_DECORATE && count >= 4 {
+            let entry = sets.entry(words[at + 1]).or_default();
+            match words[at + 2] {
+                DESCRIPTOR_SET => entry.0 = Some(words[at + 3]),
+                BINDING => entry.1 = Some(words[at + 3]),
+                _ => {}
+            }
+        }
+        at += count;
+    }
+    let mut pairs: Vec<(u32, u32)> = sets.into_values().filter_map(|(s, b)| Some((s?, b?))).collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
 }
 
 /// The structure of a SPIR-V module (SPIR-V 1.x, section 2.3 and 2.4 of the specification):
