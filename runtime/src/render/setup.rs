@@ -80,21 +80,21 @@ pub(super) struct Motion {
     pub(super) packing: VertexPacking,
 }
 
+/// A pass's parameter or argument: a constant, or the value of its effect's parameter of that
+/// name among `values` (its effect's values at some time).
+fn pass_value(effect: &frame::ResolvedEffect, values: &[Vec<f64>], p: &PassParam) -> Option<Vec<f64>> {
+    match p {
+        PassParam::Const(v) => Some(v.clone()),
+        PassParam::Param(name) => effect.effect.params.iter().position(|x| x.name == *name).map(|j| values[j].clone()),
+    }
+}
+
 /// The numbers of pass `p`'s `args` at `time`: constants, and its effect's parameters there.
 pub(super) fn pass_args(frame: &Frame, p: usize, time: f32) -> Vec<f64> {
     let fp = &frame.passes[p];
     let effect = &frame.effects[fp.effect];
     let values = effect.values_at(time);
-    fp.pass
-        .args
-        .iter()
-        .flat_map(|a| match a {
-            PassParam::Const(v) => v.clone(),
-            PassParam::Param(name) => {
-                effect.effect.params.iter().position(|x| x.name == *name).map(|j| values[j].clone()).unwrap_or_default()
-            }
-        })
-        .collect()
+    fp.pass.args.iter().flat_map(|a| pass_value(effect, &values, a).unwrap_or_default()).collect()
 }
 
 /// Everything a frame records with, kept alive for as long as the render runs.
@@ -283,13 +283,7 @@ fn pass_params(frame: &Frame, pass: usize, time: f32) -> Vec<(String, ParamOverr
         .params
         .iter()
         .filter_map(|(name, value, _)| {
-            let v = match value {
-                PassParam::Const(v) => v.clone(),
-                PassParam::Param(p) => {
-                    let i = effect.effect.params.iter().position(|x| x.name == *p)?;
-                    values[i].clone()
-                }
-            };
+            let v = pass_value(effect, &values, value)?;
             Some((name.clone(), ParamOverride::Scalars(v)))
         })
         .collect()
