@@ -90,6 +90,9 @@ fn map_error(err: &glslang::error::GlslangError, library: &IncludeLibrary, files
 /// `ERROR: materials/x.toml:12: 'foo' : undeclared identifier`.
 pub fn map_log(log: &str, library: &IncludeLibrary, files: &[Arc<SourceFile>]) -> Diagnostics {
     let mut diags = Diagnostics::default();
+    // The lines already reported: glslang goes on past an error in a statement and reports
+    // what follows from it (a `*` of the unknown field's type), at a column it cannot know.
+    let mut reported: HashSet<(String, usize)> = HashSet::new();
     for line in log.lines() {
         let Some(rest) = line.strip_prefix("ERROR: ") else { continue };
         // glslang's closing remarks repeat the error before them.
@@ -97,6 +100,11 @@ pub fn map_log(log: &str, library: &IncludeLibrary, files: &[Arc<SourceFile>]) -
             continue;
         }
         if let Some(d) = locate(rest, library, files) {
+            if let (Some(file), Some(span)) = (&d.file, &d.span) {
+                if !reported.insert((file.name.clone(), file.line_col(span.start).0)) {
+                    continue;
+                }
+            }
             diags.push(d);
         } else if !rest.trim().is_empty() {
             diags.push(Diagnostic::plain(format!("glslang: {rest}")));
