@@ -450,12 +450,15 @@ pub fn compile(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Compiled, Diagnostics> {
     let mut unique: BTreeMap<[u8; 32], (&GeneratedStage, usize)> = BTreeMap::new();
+    // The permutations each distinct source is a stage of, to say which ones an error fails.
+    let mut users: HashMap<[u8; 32], Vec<usize>> = HashMap::new();
     let mut stage_sources = 0;
-    for p in &plan.permutations {
+    for (i, p) in plan.permutations.iter().enumerate() {
         for s in &p.stages {
             stage_sources += 1;
             let key = cache_key(s.stage, &s.body, &s.includes);
             unique.entry(*key.as_bytes()).or_insert((s, p.material));
+            users.entry(*key.as_bytes()).or_default().push(i);
         }
     }
     let total = unique.len();
@@ -490,8 +493,9 @@ pub fn compile(
             })
             .collect()
     });
-    let mut diags = Diagnostics::default();
-    let mut seen = std::collections::HashSet::new();
+    // One mistake in a code block fails every permutation that includes it: say it once, with
+    // the permutations it fails.
+    let mut failed: Vec<(String, Diagnostic, Vec<usize>)> = Vec::new();
     let mut modules = HashMap::new();
     for (key, r) in results {
         match r {
@@ -499,16 +503,28 @@ pub fn compile(
                 modules.insert(blake3::Hash::from_bytes(key), words);
             }
             Err(d) => {
-                // One mistake in a code block fails every permutation that includes it: say it once.
                 for d in d.0 {
-                    if seen.insert(d.render()) {
-                        diags.push(d);
+                    let text = d.render();
+                    let perms = users.get(&key).map_or(&[][..], Vec::as_slice);
+                    match failed.iter_mut().find(|(t, _, _)| *t == text) {
+                        Some((_, _, fails)) => fails.extend_from_slice(perms),
+                        None => failed.push((text, d, perms.to_vec())),
                     }
                 }
             }
         }
     }
-    if !diags.is_empty() {
+    if !failed.is_empty() {
+        let mut diags = Diagnostics::default();
+        for (_, d, fails) in failed {
+            diags.push(match only_in(plan, &fails) {
+                Some(which) => {
+                    let hint = d.hint.clone().map_or_else(|| which.clone(), |h| format!("{h}; {which}"));
+                    d.with_hint(hint)
+                }
+                None => d,
+            });
+        }
         return Err(diags);
     }
     let cache_hits = hits.load(Ordering::Relaxed);
@@ -516,6 +532,37 @@ pub fn compile(
         modules,
         stats: CompileStats { stage_sources, unique_sources: total, compiled: total - cache_hits, cache_hits },
     })
+}
+
+/// Which of a material's permutations an error fails, when not all of the plan's: the axis
+/// values they share and the others do not, such as "only the permutations with fog = false
+/// fail (3 of 7)". `None` when it fails them all, or they share no axis value that says.
+fn only_in(plan: &Plan, fails: &[usize]) -> Option<String> {
+    let first = plan.permutations.get(*fails.first()?)?;
+    let material = &plan.library.materials[first.material];
+    let all: Vec<&PlannedPermutation> = plan.permutations.iter().filter(|p| p.material == first.material).collect();
+    let failing: Vec<&PlannedPermutation> = {
+        let mut f: Vec<usize> = fails.to_vec();
+        f.sort_unstable();
+        f.dedup();
+        f.iter().map(|&i| &plan.permutations[i]).collect()
+    };
+    if failing.len() == all.len() {
+        return None;
+    }
+    let live = |p: &PlannedPermutation| p.permutation.live_axes(material);
+    let mut shared: Vec<String> = Vec::new();
+    for (axis, value) in live(failing[0]) {
+        let in_all_failing = failing.iter().all(|p| live(p).iter().any(|(a, v)| *a == axis && *v == value));
+        let elsewhere = all.iter().any(|p| live(p).iter().any(|(a, v)| *a == axis && *v != value));
+        if in_all_failing && elsewhere {
+            shared.push(format!("{axis} = {value}"));
+        }
+    }
+    // Passes are not named: one that runs no code of the block (the depth pass's fragment
+    // stage) cannot fail, which says nothing about where the mistake is.
+    (!shared.is_empty())
+        .then(|| format!("only the permutations with {} fail ({} of {})", shared.join(", "), failing.len(), all.len()))
 }
 
 /// Assemble the pack: deduplicate SPIR-V, sort the manifest, record reflection and counts.
