@@ -156,6 +156,39 @@ fn load_or_build_pack(
     Ok((pack, crate::display(&path)))
 }
 
+/// Adds pictures to the render's `report.md`: the GPU time of each pass as a bar chart
+/// (`passes.png`, when the device timed the passes) and the frames it wrote.
+fn report_pictures(out: &Path, report: &downpour_runtime::render::RenderReport) -> std::io::Result<()> {
+    let mut md = String::new();
+    if !report.passes.is_empty() {
+        let bars: Vec<(String, f64)> = report.passes.iter().map(|p| (p.name.clone(), p.median_ms)).collect();
+        let title =
+            format!("GPU time per pass: {} at {}x{}, {}", report.scene, report.width, report.height, report.device);
+        let labels = downpour_studies::water::plot::PlotLabels {
+            title: &title,
+            x: "milliseconds (median over the frames)",
+            y: "",
+        };
+        downpour_studies::water::plot::write_bars(&out.join("passes.png"), &bars, &labels)?;
+        md.push_str("\n## GPU time per pass\n\n![GPU time per pass, median over the frames](passes.png)\n");
+    }
+    let frames: Vec<String> = report
+        .files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".png"))
+        .collect();
+    if !frames.is_empty() {
+        md.push_str("\n## Frames\n\n");
+        for name in &frames {
+            md.push_str(&format!("![{name}]({name})\n"));
+        }
+    }
+    let path = out.join("report.md");
+    let text = std::fs::read_to_string(&path)?;
+    std::fs::write(&path, text + &md)
+}
+
 pub fn render(args: RenderArgs) -> Result<(), Failure> {
     // The frames and the report go into a folder: a file there is the user's mistake, found
     // before anything is built or rendered.
@@ -233,6 +266,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     for warning in r.warnings() {
         eprintln!("warning: {warning}");
     }
+    report_pictures(&args.out, r).map_err(|e| Failure::Internal(e.into()))?;
     if args.validate && r.validation_messages > 0 {
         return Err(Failure::Internal(anyhow::anyhow!(
             "the validation layer reported {} messages:\n{}",

@@ -69,7 +69,8 @@ fn the_toyshop_renders_three_frames_and_a_report() {
         .filter(|name| name.ends_with(".png"))
         .collect();
     pngs.sort();
-    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png", "frame_0002.png"]);
+    assert_eq!(pngs, ["frame_0000.png", "frame_0001.png", "frame_0002.png", "passes.png"]);
+    pngs.pop();
     for name in &pngs {
         assert_eq!(png_size(&out.join(name)), (320, 180), "{name}");
     }
@@ -99,6 +100,16 @@ fn the_toyshop_renders_three_frames_and_a_report() {
     let sum: f64 = categories.iter().map(|c| finite_non_negative(&memory[c], &format!("memory.{c}"))).sum();
     assert_eq!(finite_non_negative(&memory["total"], "memory.total"), sum);
     assert!(finite_non_negative(&memory["budget"], "memory.budget") > 0.0);
+    // The Markdown report shows the passes' GPU time as a bar chart, one bar a pass, and the
+    // frames.
+    let md = fs::read_to_string(out.join("report.md")).expect("read report.md");
+    assert!(md.contains("![GPU time per pass, median over the frames](passes.png)"), "{md}");
+    for name in &pngs {
+        assert!(md.contains(&format!("![{name}]({name})")), "report.md does not show {name}");
+    }
+    let (width, height) = png_size(&out.join("passes.png"));
+    assert_eq!(width, 800);
+    assert!(height >= 90 + 22 * passes.len() as u32, "{} passes in a chart {height} high", passes.len());
 }
 
 #[test]

@@ -211,6 +211,71 @@ pub fn write_log_log_labelled(
     Ok((xd, yd))
 }
 
+/// Draws `bars` (a name and a value each, in order from the top) as horizontal bars on a
+/// linear axis from 0, titled by `labels` (`y` is unused: the names label the rows), and writes
+/// the PNG: the render report's GPU time per pass. The height grows with the number of bars.
+pub fn write_bars(path: &Path, bars: &[(String, f64)], labels: &PlotLabels<'_>) -> io::Result<()> {
+    register_font()?;
+    let height = (90 + 22 * bars.len() as u32).max(160);
+    let mut rgb = vec![0u8; WIDTH as usize * height as usize * 3];
+    draw_bars(&mut rgb, height, bars, labels)
+        .map_err(|e| io::Error::other(format!("drawing {}: {e}", path.display())))?;
+    let file = io::BufWriter::new(std::fs::File::create(path)?);
+    let mut encoder = png::Encoder::new(file, WIDTH, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.write_header().map_err(io::Error::other)?.write_image_data(&rgb).map_err(io::Error::other)
+}
+
+fn draw_bars(
+    rgb: &mut [u8],
+    height: u32,
+    bars: &[(String, f64)],
+    labels: &PlotLabels<'_>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::with_buffer(rgb, (WIDTH, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let largest = bars.iter().map(|(_, v)| *v).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    let top = if largest > 0.0 { largest * 1.1 } else { 1.0 };
+    let n = bars.len().max(1);
+    let name_width = bars.iter().map(|(n, _)| n.len()).max().unwrap_or(4) as u32 * 7 + 16;
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(12).x_label_area_size(44).y_label_area_size(name_width.min(WIDTH / 2));
+    if !labels.title.is_empty() {
+        builder.caption(labels.title, (FONT_FAMILY, 18));
+    }
+    let mut chart = builder.build_cartesian_2d(0.0..top, 0.0..n as f64)?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .bold_line_style(GRID)
+        .light_line_style(MINOR_GRID)
+        .axis_style(BLACK)
+        .label_style((FONT_FAMILY, 13))
+        .x_desc(labels.x)
+        .axis_desc_style((FONT_FAMILY, 15))
+        .y_labels(0)
+        .draw()?;
+    // The names beside their rows (plotters' own labels sit on grid lines, not between them).
+    for (i, (name, _)) in bars.iter().enumerate() {
+        let y = n as f64 - 0.5 - i as f64;
+        let at = chart.backend_coord(&(0.0, y));
+        root.draw(&Text::new(
+            name.clone(),
+            (at.0 - 8 - 7 * name.len() as i32, at.1 - 7),
+            (FONT_FAMILY, 13).into_font().color(&BLACK),
+        ))?;
+    }
+    let [r, g, b] = PALETTE[1].0;
+    chart.draw_series(bars.iter().enumerate().map(|(i, (_, v))| {
+        let y = n as f64 - 1.0 - i as f64;
+        let v = if v.is_finite() { v.max(0.0) } else { 0.0 };
+        Rectangle::new([(0.0, y + 0.15), (v, y + 0.85)], RGBColor(r, g, b).filled())
+    }))?;
+    root.present()?;
+    Ok(())
+}
+
 fn draw(
     rgb: &mut [u8],
     series: &[Series],
