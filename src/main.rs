@@ -94,6 +94,10 @@ enum Command {
         /// Machine-readable output.
         #[arg(long)]
         json: bool,
+        /// Print each material's permutations as a tree (pass, then each axis), or one
+        /// material's with `--tree NAME`.
+        #[arg(long, value_name = "MATERIAL", num_args = 0..=1, default_missing_value = "")]
+        tree: Option<String>,
         /// Print the frame graph this scene (file or folder) resolves to with the pack's
         /// effects: passes in order, resources with format, size and memory, what was culled.
         #[arg(long, value_name = "SCENE")]
@@ -377,9 +381,18 @@ fn run(cli: Cli) -> Result<(), Failure> {
             println!("ok: {} files{effects}, {} permutations, {compiled}", files.len(), counts.total);
             Ok(())
         }
-        Command::Inspect { pack, json, graph, dot } => {
+        Command::Inspect { pack, json, tree, graph, dot } => {
             let pack =
                 Pack::read(&pack).map_err(|e| Failure::User(downpour_dsl::Diagnostic::plain(e.to_string()).into()))?;
+            if let Some(name) = tree {
+                let one = (!name.is_empty()).then_some(name.as_str());
+                if let Some(m) = one.filter(|m| !pack.manifest.permutations.iter().any(|p| p.material == *m)) {
+                    let message = format!("the pack has no permutations of material `{m}`");
+                    return Err(Failure::User(downpour_dsl::Diagnostic::plain(message).into()));
+                }
+                print!("{}", pack.manifest.permutation_tree(one));
+                return Ok(());
+            }
             if let Some(scene) = graph {
                 let path = if scene.is_dir() { scene.join("scene.toml") } else { scene };
                 let scene = downpour_dsl::scene_parse::load_scene(&path)?;

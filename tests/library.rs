@@ -72,6 +72,29 @@ fn library_builds_with_inspect_counts_and_valid_spirv() {
 
     let pack = Pack::read(&pack_path).unwrap();
     assert_eq!(pack.manifest.permutations.len() as u64, permutations);
+    // `inspect --tree`: a material's permutations as a tree of its passes and axis values,
+    // one leaf (a line ending in its key) per permutation, in the material's order.
+    let tree = Command::new(bin()).args(["inspect", "--tree", "wet_pavement"]).arg(&pack_path).output().unwrap();
+    let text = String::from_utf8_lossy(&tree.stdout);
+    assert!(tree.status.success(), "{}", String::from_utf8_lossy(&tree.stderr));
+    let theirs: Vec<String> =
+        pack.manifest.permutations.iter().filter(|p| p.material == "wet_pavement").map(|p| p.key.to_string()).collect();
+    let leaves: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.split("  ").last().filter(|k| k.len() == 16 && k.chars().all(|c| c.is_ascii_hexdigit())))
+        .collect();
+    assert_eq!(leaves.len(), theirs.len(), "{text}");
+    assert!(theirs.iter().all(|k| leaves.contains(&k.as_str())), "{text}");
+    assert!(
+        text.starts_with(&format!(
+            "wet_pavement ({} permutations)\n├─ pass main\n│  ├─ shadows = pcf_rotated\n",
+            theirs.len()
+        )),
+        "{text}"
+    );
+    let unknown = Command::new(bin()).args(["inspect", "--tree", "no_such"]).arg(&pack_path).output().unwrap();
+    assert_eq!(unknown.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("the pack has no permutations of material `no_such`"));
     assert_eq!(json["unique_modules"].as_u64().unwrap(), pack.modules.len() as u64);
     let spirv_dir = dir.path().join("spirv");
     fs::create_dir_all(&spirv_dir).unwrap();

@@ -161,6 +161,49 @@ fn family_of(file: &str) -> String {
 }
 
 impl Manifest {
+    /// The pack's permutations as a tree: each material, its passes, then one level per axis
+    /// that varies in the pass, in the material's axis order, down to the permutation keys.
+    /// `material` keeps one material's.
+    pub fn permutation_tree(&self, material: Option<&str>) -> String {
+        let mut perms: Vec<&PermutationEntry> =
+            self.permutations.iter().filter(|p| material.is_none_or(|m| p.material == m)).collect();
+        // In the order the material declares its passes and each axis's values.
+        let order = |p: &PermutationEntry| -> (String, usize, Vec<usize>) {
+            let m = self.materials.iter().find(|m| m.name == p.material);
+            let pass = m.and_then(|m| m.passes.iter().position(|x| *x == p.pass)).unwrap_or(usize::MAX);
+            let values = p
+                .axes
+                .iter()
+                .map(|(a, v)| {
+                    m.and_then(|m| m.axes.iter().find(|x| x.name == *a))
+                        .and_then(|x| x.values.iter().position(|y| y == v))
+                        .unwrap_or(usize::MAX)
+                })
+                .collect();
+            (p.material.clone(), pass, values)
+        };
+        perms.sort_by_cached_key(|p| order(p));
+        let mut out = String::new();
+        let mut i = 0;
+        while i < perms.len() {
+            let name = &perms[i].material;
+            let end = i + perms[i..].iter().take_while(|p| p.material == *name).count();
+            out.push_str(&format!("{name} ({} permutations)\n", end - i));
+            let group: Vec<TreePath> = perms[i..end]
+                .iter()
+                .map(|p| {
+                    let path = std::iter::once(format!("pass {}", p.pass))
+                        .chain(p.axes.iter().map(|(a, v)| format!("{a} = {v}")))
+                        .collect();
+                    (path, p.key.to_string())
+                })
+                .collect();
+            tree_level(&group, 0, "", &mut out);
+            i = end;
+        }
+        out
+    }
+
     /// The pack's materials and effects grouped by family, in name order.
     pub fn families(&self) -> Vec<Family> {
         let mut families: std::collections::BTreeMap<String, Family> = std::collections::BTreeMap::new();
@@ -338,6 +381,36 @@ impl Pack {
     /// The permutation with a key.
     pub fn permutation(&self, key: PermutationKey) -> Option<&PermutationEntry> {
         self.manifest.permutations.iter().find(|p| p.key == key)
+    }
+}
+
+/// A permutation's steps in [`Manifest::permutation_tree`] (its pass, then `axis = value`),
+/// and its key.
+type TreePath = (Vec<String>, String);
+
+/// One level of [`Manifest::permutation_tree`]: `group`'s paths share their first `depth`
+/// steps; each distinct next step is a branch, a path that ends is a leaf with its key.
+fn tree_level(group: &[TreePath], depth: usize, indent: &str, out: &mut String) {
+    let mut branches: Vec<(&str, Vec<TreePath>)> = Vec::new();
+    for (path, key) in group {
+        let step = path.get(depth).map_or("", String::as_str);
+        match branches.iter_mut().find(|(s, _)| *s == step) {
+            Some((_, members)) => members.push((path.clone(), key.clone())),
+            None => branches.push((step, vec![(path.clone(), key.clone())])),
+        }
+    }
+    for (b, (step, members)) in branches.iter().enumerate() {
+        let last = b + 1 == branches.len();
+        let (head, more) = if last { ("└─ ", "   ") } else { ("├─ ", "│  ") };
+        // The end of a path: the permutation itself.
+        if members.len() == 1 && members[0].0.len() == depth + 1 {
+            out.push_str(&format!("{indent}{head}{step}  {}\n", members[0].1));
+        } else if step.is_empty() {
+            out.push_str(&format!("{indent}{head}{}\n", members[0].1));
+        } else {
+            out.push_str(&format!("{indent}{head}{step}\n"));
+            tree_level(members, depth + 1, &format!("{indent}{more}"), out);
+        }
     }
 }
 
