@@ -137,3 +137,56 @@ fn headings_take_mdbooks_ids() {
     assert_eq!(links("see [a](b.md#c) and ![x](img.png \"t\")"), ["b.md#c", "img.png"]);
     assert_eq!(prose("a `[x](y)` b\n```\n[p](q)\n```\n"), "a  b\n");
 }
+
+/// Every `{{#include PATH}}` of the book (mdBook's file inclusion, in code blocks too) names a
+/// file that exists; a line range (`PATH:N:M`, `PATH:N:`, `PATH::M`, `PATH:N`) lies within the
+/// file and is not empty; an anchor (`PATH:NAME`) is opened and closed in the file
+/// (`ANCHOR: NAME`, `ANCHOR_END: NAME`). mdBook renders a missing anchor as nothing and a
+/// wrong range as a short or empty excerpt, without failing the build.
+#[test]
+fn every_include_of_the_book_names_lines_that_exist() {
+    let mut files = Vec::new();
+    pages(&book(), &mut files);
+    let mut problems = Vec::new();
+    let mut checked = 0;
+    for page in &files {
+        let text = std::fs::read_to_string(page).expect("read a page");
+        for (at, _) in text.match_indices("{{#include ") {
+            let Some(end) = text[at..].find("}}") else { continue };
+            let spec = text[at + "{{#include ".len()..at + end].trim();
+            let (path, selector) = spec.split_once(':').map_or((spec, None), |(p, s)| (p, Some(s)));
+            let file = page.parent().expect("a page's folder").join(path);
+            let shown = format!("{}: {{{{#include {spec}}}}}", page.strip_prefix(book()).unwrap_or(page).display());
+            let Ok(body) = std::fs::read_to_string(&file) else {
+                problems.push(format!("{shown}: no file {}", file.display()));
+                continue;
+            };
+            checked += 1;
+            let lines = body.lines().count();
+            let number = |s: &str| if s.is_empty() { Ok(None) } else { s.parse::<usize>().map(Some) };
+            match selector {
+                None => {}
+                Some(sel) if sel.split(':').all(|p| p.is_empty() || p.parse::<usize>().is_ok()) => {
+                    let mut parts = sel.split(':');
+                    let from = number(parts.next().unwrap_or("")).unwrap_or(None).unwrap_or(1);
+                    let single = !sel.contains(':');
+                    let to = if single { Some(from) } else { number(parts.next().unwrap_or("")).unwrap_or(None) };
+                    let to = to.unwrap_or(lines);
+                    if from == 0 || from > lines || to > lines || to < from {
+                        problems.push(format!("{shown}: lines {from} to {to} of a file of {lines}"));
+                    }
+                }
+                Some(anchor) => {
+                    let marks = |mark: &str| {
+                        body.lines().any(|l| l.split(mark).nth(1).is_some_and(|name| name.trim() == anchor))
+                    };
+                    if !marks("ANCHOR:") || !marks("ANCHOR_END:") {
+                        problems.push(format!("{shown}: no anchor `{anchor}` opened and closed in {}", file.display()));
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked >= 10, "only {checked} includes found");
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
