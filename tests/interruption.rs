@@ -148,20 +148,20 @@ fn two_builds_on_one_cache_at_once_write_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| -> PathBuf { dir.path().join(name) };
     let reference = build_ok(NEW, &path("reference.pack"), &path("cache-reference"));
-    // Two outputs, one cold cache.
-    let shared = path("cache-shared");
-    let a = build(NEW, &path("a.pack"), &shared).spawn().unwrap();
-    let b = build(NEW, &path("b.pack"), &shared).spawn().unwrap();
-    wait_ok(a, "the first of two builds at once");
-    wait_ok(b, "the second of two builds at once");
+    // Two builds started together, on one cold cache: both succeed.
+    let at_once = |a: &str, b: &str, cache: &Path| {
+        let first = build(NEW, &path(a), cache).spawn().unwrap();
+        let second = build(NEW, &path(b), cache).spawn().unwrap();
+        wait_ok(first, &format!("the build to {a} beside another"));
+        wait_ok(second, &format!("the build to {b} beside another"));
+    };
+    // Two outputs, one cache.
+    at_once("a.pack", "b.pack", &path("cache-shared"));
     assert_eq!(fs::read(path("a.pack")).unwrap(), reference, "a build beside another wrote other bytes");
     assert_eq!(fs::read(path("b.pack")).unwrap(), reference, "a build beside another wrote other bytes");
-    // One output, another cold cache.
+    // One output, another cache.
     let shared = path("cache-same-output");
-    let a = build(NEW, &path("c.pack"), &shared).spawn().unwrap();
-    let b = build(NEW, &path("c.pack"), &shared).spawn().unwrap();
-    wait_ok(a, "the first of two builds to one output");
-    wait_ok(b, "the second of two builds to one output");
+    at_once("c.pack", "c.pack", &shared);
     assert_eq!(fs::read(path("c.pack")).unwrap(), reference, "two builds to one output tore it");
     // And the caches they filled side by side build it again.
     assert_eq!(build_ok(NEW, &path("d.pack"), &shared), reference);

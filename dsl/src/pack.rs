@@ -414,6 +414,24 @@ fn tree_level(group: &[TreePath], depth: usize, indent: &str, out: &mut String) 
     }
 }
 
+/// The instructions of a SPIR-V module after its five-word header: (opcode, operands), or the
+/// error of the first whose word count is 0 or runs past the module's end (the walk ends there).
+fn instructions(words: &[u32]) -> impl Iterator<Item = Result<(u32, &[u32]), String>> {
+    let mut at = 5;
+    std::iter::from_fn(move || {
+        let first = *words.get(at)?;
+        let (count, opcode) = ((first >> 16) as usize, first & 0xffff);
+        if count == 0 || at + count > words.len() {
+            let error = format!("instruction at word {at} (opcode {opcode}) has word count {count}");
+            at = words.len();
+            return Some(Err(error));
+        }
+        let operands = &words[at + 1..at + count];
+        at += count;
+        Some(Ok((opcode, operands)))
+    })
+}
+
 /// The (descriptor set, binding) pairs a SPIR-V module decorates its variables with
 /// (`OpDecorate` with `DescriptorSet` and `Binding`), sorted. Instructions that do not tile the
 /// module end the scan; [`check_spirv`] refuses such a module anyway.
@@ -422,21 +440,15 @@ pub fn module_bindings(words: &[u32]) -> Vec<(u32, u32)> {
     const BINDING: u32 = 33;
     const DESCRIPTOR_SET: u32 = 34;
     let mut sets: std::collections::BTreeMap<u32, (Option<u32>, Option<u32>)> = Default::default();
-    let mut at = 5;
-    while at < words.len() {
-        let (count, opcode) = ((words[at] >> 16) as usize, words[at] & 0xffff);
-        if count == 0 || at + count > words.len() {
-            break;
-        }
-        if opcode == OP_DECORATE && count >= 4 {
-            let entry = sets.entry(words[at + 1]).or_default();
-            match words[at + 2] {
-                DESCRIPTOR_SET => entry.0 = Some(words[at + 3]),
-                BINDING => entry.1 = Some(words[at + 3]),
+    for (opcode, operands) in instructions(words).map_while(Result::ok) {
+        if let (OP_DECORATE, [target, decoration, value, ..]) = (opcode, operands) {
+            let entry = sets.entry(*target).or_default();
+            match *decoration {
+                DESCRIPTOR_SET => entry.0 = Some(*value),
+                BINDING => entry.1 = Some(*value),
                 _ => {}
             }
         }
-        at += count;
     }
     let mut pairs: Vec<(u32, u32)> = sets.into_values().filter_map(|(s, b)| Some((s?, b?))).collect();
     pairs.sort_unstable();
@@ -470,19 +482,13 @@ pub fn check_spirv(words: &[u32]) -> Result<(), String> {
     if words[4] != 0 {
         return Err(format!("schema {}", words[4]));
     }
-    let (mut at, mut entry_points, mut memory_model) = (5usize, 0, 0);
-    while at < words.len() {
-        let count = (words[at] >> 16) as usize;
-        let opcode = words[at] & 0xffff;
-        if count == 0 || at + count > words.len() {
-            return Err(format!("instruction at word {at} (opcode {opcode}) has word count {count}"));
-        }
-        match opcode {
+    let (mut entry_points, mut memory_model) = (0, 0);
+    for instruction in instructions(words) {
+        match instruction?.0 {
             OP_ENTRY_POINT => entry_points += 1,
             OP_MEMORY_MODEL => memory_model += 1,
             _ => {}
         }
-        at += count;
     }
     if memory_model != 1 || entry_points == 0 {
         return Err(format!("{memory_model} OpMemoryModel and {entry_points} OpEntryPoint instructions"));
