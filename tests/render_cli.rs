@@ -107,6 +107,11 @@ fn the_toyshop_renders_three_frames_and_a_report() {
     for name in &pngs {
         assert!(md.contains(&format!("![{name}]({name})")), "report.md does not show {name}");
     }
+    // The taxi is parked: its cube map is drawn on the first frame only, and both reports say so
+    // (the reflections chapter quotes them).
+    assert_eq!(report["pass_runs"]["car_environment.faces"].as_u64(), Some(1), "{}", report["pass_runs"]);
+    assert_eq!(report["pass_runs"]["street.main"].as_u64(), Some(3));
+    assert!(md.contains("Drawn only when their view moved: car_environment.faces (1 of 3)."), "{md}");
     let (width, height) = png_size(&out.join("passes.png"));
     assert_eq!(width, 800);
     assert!(height >= 90 + 22 * passes.len() as u32, "{} passes in a chart {height} high", passes.len());
